@@ -26,6 +26,7 @@ COMMANDS = {
     "compare": "compare",
     "diagnose": "diagnose",
     "demo": "demo",
+    "monitor": "monitor",
 }
 
 
