@@ -1,21 +1,427 @@
-"""Helpers shared by the subcommands: progress lines on stderr."""
+"""Helpers shared by the subcommands: the command-line convention in one place.
+
+Every command keeps one convention (shown in ``oma --help``)::
+
+    -o/--out FILE    the main output file
+    --report DIR     a report folder (owned by oma: see oma._output.ReportFolder)
+    --json FILE      machine output; "--json -" writes it to standard output
+    --plot FILE      one figure
+    -q/--quiet, -v/--verbose
+
+Use the ``add_*`` functions in ``add_parser`` and, at the start of ``run``,
+:func:`check_outputs` (before any computation: it refuses an output that is an
+input of the run, the same file twice, a folder for a file, a file for a
+folder, an unwritable place, with exit status 2).  Then write with
+:func:`write_text_output`, :func:`write_json_output`, :func:`save_figure` (all
+atomic) and :func:`report_folder`.  Messages go through :func:`say` /
+:func:`note` / :class:`Progress`, which start with the running command's name
+(``oma identify: ...``) and obey ``-q`` / ``-v``.
+
+Record-reading options (``--fs``, ``--layout``, ``--channels``, ``--units``,
+``--time-column``, ...) are added by :func:`add_read_options` and turned into
+keyword arguments of :func:`oma.io.read` by :func:`read_kwargs`.
+"""
 
 from __future__ import annotations
 
+import argparse
+import logging
+import re
 import sys
 import time
+import warnings
+from contextlib import contextmanager
 
-__all__ = ["Progress"]
+__all__ = ["Progress", "HelpFormatter", "CONVENTION", "add_out", "add_json", "add_report",
+           "add_plot", "add_force", "add_quiet_verbose", "add_read_options", "read_kwargs",
+           "read_inputs", "check_outputs", "write_text_output", "write_json_output",
+           "save_figure", "report_folder", "say", "note", "command_name", "cli_logging",
+           "LOGGER_NAME"]
+
+#: name of the logger the command messages go to
+LOGGER_NAME = "oma.cli"
+
+CONVENTION = """\
+every command keeps one convention:
+  -o/--out FILE   main output file          --report DIR   report folder (owned by oma)
+  --json FILE     machine output (- = stdout) --plot FILE    one figure
+  -q/--quiet      errors only                -v/--verbose   more detail
+  -V/--version    (top level)
+Outputs are checked before any work: an output that is one of the run's inputs, or the
+same file twice, is refused (exit 2); files are written atomically. Bad input exits 2
+with one line on stderr. Run "oma COMMAND --help" for the options of a command."""
+
+_state = {"command": None}
+
+
+def command_name() -> str:
+    """``'oma <command>'`` of the running command (``'oma'`` outside one)."""
+    c = _state["command"]
+    return f"oma {c}" if c else "oma"
+
+
+# ----------------------------------------------------------------------------- help
+_TICKS = re.compile(r"``([^`]*)``")
+
+
+class HelpFormatter(argparse.RawDescriptionHelpFormatter):
+    """Shows every option's default (unless the help already says it) and drops ``backticks``.
+
+    Defaults of None and False (flags) are not shown: the help text says what
+    happens then.
+    """
+
+    def _get_help_string(self, action):
+        text = _TICKS.sub(r"\1", action.help or "")
+        if "%(default)" in text or "default" in text.lower():
+            return text
+        d = action.default
+        if (d is None or d is False or d is argparse.SUPPRESS or d == []
+                or isinstance(action, (argparse._HelpAction, argparse._VersionAction))):
+            return text
+        if action.option_strings or action.nargs in ("?", "*"):
+            text += " (default: %(default)s)"
+        return text
+
+    def _format_text(self, text):
+        return super()._format_text(_TICKS.sub(r"\1", text) if text else text)
+
+
+# ----------------------------------------------------------------------------- options
+def add_out(p, *, metavar="FILE", help="main output file", required=False, default=None):
+    """``-o/--out FILE``: the main output file (``args.out``)."""
+    p.add_argument("-o", "--out", metavar=metavar, default=default, required=required,
+                   help=help)
+
+
+def add_json(p, *, help="write the machine-readable JSON here ('-' for standard output)",
+             flag_compatible=False):
+    """``--json FILE|-``: machine output (``args.json``; ``'-'`` = stdout).
+
+    With ``flag_compatible=True`` a bare ``--json`` (the old flag form) means
+    ``--json -``.
+    """
+    if flag_compatible:
+        p.add_argument("--json", metavar="FILE", nargs="?", const="-", default=None, help=help)
+    else:
+        p.add_argument("--json", metavar="FILE", default=None, help=help)
+
+
+def add_report(p, *, help="report folder (created; a rerun replaces only oma's own files)",
+               default=None, force=True):
+    """``--report DIR`` (``args.report``) and, by default, ``--force`` (``args.force``)."""
+    p.add_argument("--report", metavar="DIR", default=default, help=help)
+    if force:
+        add_force(p)
+
+
+def add_force(p):
+    """``--force``: write into a non-empty report folder that oma did not write."""
+    p.add_argument("--force", action="store_true",
+                   help="write into a non-empty report folder that oma did not write "
+                        "(files oma did not write are kept)")
+
+
+def add_plot(p, *, help="save the figure to this file (.png, .pdf, .svg)", metavar="FILE"):
+    """``--plot FILE``: one figure (``args.plot``)."""
+    p.add_argument("--plot", metavar=metavar, default=None, help=help)
+
+
+def add_quiet_verbose(p):
+    """``-q/--quiet`` (``args.quiet``) and ``-v/--verbose`` (``args.verbose``, a count)."""
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="no progress or notes on stderr, errors only")
+    p.add_argument("-v", "--verbose", action="count", default=0,
+                   help="more detail on stderr (warnings with their origin)")
+
+
+#: CLI option -> oma.io.read keyword (format-specific ones are checked against the format)
+_READ_OPTIONS = {
+    "fs": "fs", "layout": "layout", "time_column": "time_column", "channels": "channels",
+    "units": "units", "sensitivity": "sensitivity", "decimal": "decimal", "member": "member",
+    "fill_gaps": "fill_gaps", "resample": "resample", "variable": "variable",
+    "dataset": "dataset", "group": "group", "format": "format", "delimiter": "delimiter",
+}
+
+
+def add_read_options(p, *, skip=(), fs_help="sampling rate for files that do not store one"):
+    """Options of :func:`oma.io.read` for the record file(s) of a command.
+
+    Adds ``--fs HZ``, ``--format``, ``--layout FILE``, ``--time-column COL``,
+    ``--channels A,B``, ``--units UNIT|CH=UNIT,...``, ``--sensitivity``,
+    ``--decimal C``, ``--delimiter C``, ``--member NAME``, ``--fill-gaps N``,
+    ``--resample``, ``--variable NAME``, ``--dataset NAME``, ``--group NAME``
+    (names in ``skip`` are left out, e.g. ``skip=("dataset",)`` when the
+    command defines its own).  Turn them into keywords with :func:`read_kwargs`.
+    """
+    g = p.add_argument_group("reading the record")
+    opts = [
+        ("fs", dict(type=float, metavar="HZ", help=fs_help)),
+        ("format", dict(metavar="FMT", help="file format, overriding the suffix "
+                        "(csv, ascii, mat, hdf5, tdms, uff, zip, gz)")),
+        ("layout", dict(metavar="FILE", help="sensor layout (CSV or TOML) merged into the record")),
+        ("time_column", dict(metavar="COL", help="text files: the time column, by name or "
+                             "0-based index (default: recognised by name)")),
+        ("channels", dict(metavar="A,B,...", help="channels to keep, in this order (default all)")),
+        ("units", dict(metavar="UNIT|CH=UNIT,...", help="units of the values in the file, for "
+                       "all channels (e.g. g) or per channel (A1=g,A2=mg)")),
+        ("sensitivity", dict(metavar="S|CH=S,...", help="sensor sensitivity of voltage "
+                             "channels, e.g. '10 V/g' or A1=100mV/g")),
+        ("decimal", dict(metavar="C", help="text files: decimal mark, e.g. ','")),
+        ("delimiter", dict(metavar="C", help="text files: field delimiter (default: detected)")),
+        ("member", dict(metavar="NAME", help="zip archives: the member to read")),
+        ("fill_gaps", dict(type=int, metavar="N", help="fill runs of up to N missing samples by "
+                           "linear interpolation (default 0: gaps are refused)")),
+        ("resample", dict(action="store_true", help="interpolate non-uniform time stamps onto "
+                          "a uniform grid instead of refusing")),
+        ("variable", dict(metavar="NAME", help="MATLAB files: the variable to read")),
+        ("dataset", dict(metavar="NAME", help="HDF5 files: the dataset to read")),
+        ("group", dict(metavar="NAME", help="TDMS files: the group to read")),
+    ]
+    for name, kw in opts:
+        if name in skip:
+            continue
+        kw.setdefault("default", None if kw.get("action") != "store_true" else False)
+        g.add_argument("--" + name.replace("_", "-"), dest=name, **kw)
+    return g
+
+
+def _mapping_or_text(text):
+    """'g' -> 'g'; 'A1=g,A2=mg' -> {'A1': 'g', 'A2': 'mg'}."""
+    if text is None or "=" not in text:
+        return text
+    out = {}
+    for part in text.split(","):
+        if not part.strip():
+            continue
+        if "=" not in part:
+            raise ValueError(f"{text!r}: give one value for all channels (e.g. g) or CH=VALUE "
+                             "pairs separated by commas (e.g. A1=g,A2=mg)")
+        k, v = part.split("=", 1)
+        out[k.strip()] = v.strip()
+    return out
+
+
+def read_kwargs(args, path=None) -> dict:
+    """Keyword arguments of :func:`oma.io.read` from the options of :func:`add_read_options`.
+
+    Only options that were given are passed.  With ``path``, a format-specific
+    option that does not apply to the file's format is refused with a message
+    naming the option and the formats it applies to (instead of a TypeError
+    from the reader).
+    """
+    kw = {}
+    for dest, key in _READ_OPTIONS.items():
+        v = getattr(args, dest, None)
+        if v is None or v is False:
+            continue
+        if dest == "channels":
+            v = [c.strip() for c in str(v).split(",") if c.strip()]
+        elif dest in ("units", "sensitivity"):
+            try:
+                v = _mapping_or_text(v)
+            except ValueError as exc:
+                raise ValueError(f"--{dest} {exc}") from None
+        elif dest == "time_column":
+            v = int(v) if str(v).lstrip("-").isdigit() else v
+        kw[key] = v
+    if path is not None:
+        _check_format_options(kw, path)
+    return kw
+
+
+def _check_format_options(kw, path) -> None:
+    try:
+        from ..io import _dispatch
+        from ..io._build import COMMON_OPTIONS
+
+        fmt = _dispatch.format_of(_dispatch.Path(str(path)).expanduser(), kw.get("format"))
+        allowed = set(COMMON_OPTIONS) | set(_dispatch.FORMATS[fmt]) | {"format"}
+        formats = dict(_dispatch.FORMATS)
+    except Exception:  # the reader's own check (a TypeError) then applies
+        return
+    for key in list(kw):
+        if key in allowed:
+            continue
+        where = sorted(f for f, extra in formats.items() if key in extra)
+        opt = "--" + key.replace("_", "-")
+        raise ValueError(f"{opt} does not apply to {fmt} files ({path})"
+                         + (f"; it is for {', '.join(where)} files" if where else "")
+                         + f": drop {opt}")
+
+
+def read_inputs(args) -> list:
+    """Files named by the reading options that are inputs of the run (the layout file)."""
+    lay = getattr(args, "layout", None)
+    return [lay] if isinstance(lay, str) and lay else []
+
+
+# ----------------------------------------------------------------------------- outputs
+def check_outputs(args=None, *, inputs=(), outputs=None, folders=None) -> dict:
+    """Resolve and check the outputs before any computation; exit 2 with one line if bad.
+
+    Parameters
+    ----------
+    args : argparse.Namespace, optional
+        When ``outputs`` / ``folders`` are not given they are taken from the
+        convention's options present on ``args``: ``out``, ``json``, ``plot``,
+        ``csv`` (files) and ``report`` (folder).
+    inputs : sequence of path
+        The run's input files (record(s), scenario, layout, modes file, the
+        records a scenario points at).
+    outputs, folders : mapping label -> path, optional
+
+    Returns
+    -------
+    dict
+        ``{label: resolved Path}`` (see :func:`oma._output.resolve_outputs`).
+    """
+    from .._output import OutputError, resolve_outputs
+
+    if outputs is None:
+        outputs = {f"--{k}": getattr(args, k) for k in ("out", "json", "plot", "csv")
+                   if isinstance(getattr(args, k, None), str)}
+    if folders is None:
+        folders = {"--report": getattr(args, "report")} if isinstance(
+            getattr(args, "report", None), str) else {}
+    try:
+        return resolve_outputs([i for i in inputs if i is not None], outputs, folders=folders)
+    except OutputError as exc:
+        print(f"{command_name()}: error: {exc}", file=sys.stderr)
+        raise SystemExit(2) from None
+
+
+def write_text_output(dest, text: str) -> str:
+    """Write ``text`` to ``dest`` atomically, or to stdout for None / ``'-'``; returns where."""
+    if not text.endswith("\n"):
+        text += "\n"
+    if dest is None or str(dest) == "-":
+        sys.stdout.write(text)
+        sys.stdout.flush()
+        return "-"
+    from .._output import atomic_write_text
+
+    atomic_write_text(dest, text)
+    return str(dest)
+
+
+def write_json_output(dest, obj, *, indent=2) -> str:
+    """Strict JSON (NaN/inf -> null) of ``obj`` to ``dest`` (None/``'-'`` = stdout), atomically."""
+    from .._output import dumps_strict
+
+    return write_text_output(dest, dumps_strict(obj, indent=indent))
+
+
+def save_figure(fig, path, *, dpi=110) -> str:
+    """Save a matplotlib figure atomically (format from the suffix) and close it.
+
+    Works for a :class:`matplotlib.figure.Figure` without a canvas (it gets a
+    ``FigureCanvasAgg``) and for pyplot figures (closed afterwards); never
+    calls ``matplotlib.use``.
+    """
+    from .._output import atomic_path
+
+    if fig.canvas is None or type(fig.canvas).__name__ == "FigureCanvasBase":
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+        FigureCanvasAgg(fig)
+    with atomic_path(path) as tmp:
+        fmt = str(path).rsplit(".", 1)[-1].lower() if "." in str(path) else "png"
+        fig.savefig(tmp, dpi=dpi, format=fmt)
+    pyplot = sys.modules.get("matplotlib.pyplot")
+    if pyplot is not None:
+        pyplot.close(fig)
+    return str(path)
+
+
+def report_folder(args, path=None):
+    """A :class:`oma._output.ReportFolder` for ``--report`` (``--force`` if the command has it)."""
+    from .._output import ReportFolder
+
+    return ReportFolder(path if path is not None else args.report,
+                        force=bool(getattr(args, "force", False)))
+
+
+# ----------------------------------------------------------------------------- messages
+def _logger():
+    return logging.getLogger(LOGGER_NAME)
+
+
+def say(message: str) -> None:
+    """A progress or result note on stderr, ``oma <command>: message`` (hidden by ``-q``)."""
+    _logger().info(message)
+
+
+def note(message: str) -> None:
+    """A warning-level note on stderr (shown unless ``-q``)."""
+    _logger().warning(message)
+
+
+class _Prefix(logging.Formatter):
+    def format(self, record):
+        msg = record.getMessage()
+        if record.levelno >= logging.ERROR:
+            msg = "error: " + msg
+        return f"{command_name()}: {msg}"
+
+
+@contextmanager
+def cli_logging(command: str | None, *, quiet: bool = False, verbose: int = 0):
+    """Route the command's messages and Python warnings to stderr for one command run.
+
+    Installs a stderr handler on the ``oma.cli`` logger (level WARNING with
+    ``quiet`` hidden notes, INFO by default, DEBUG with ``-v``), and shows
+    warnings as one line ``oma <command>: warning: <message>`` (with their
+    category and origin only with ``-v``; none with ``-q``), like
+    :func:`logging.captureWarnings`.  Everything is restored on exit; this is
+    for the command-line entry point only, never for library code.
+    """
+    log = _logger()
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(_Prefix())
+    old = (log.level, log.propagate, _state["command"], warnings.showwarning)
+    _state["command"] = command
+    log.addHandler(handler)
+    log.propagate = False
+    log.setLevel(logging.ERROR if quiet else (logging.DEBUG if verbose else logging.INFO))
+
+    def showwarning(message, category, filename, lineno, file=None, line=None):
+        if quiet:
+            return
+        if verbose:
+            log.warning("warning: %s: %s (%s:%s)", category.__name__, message, filename, lineno)
+        else:
+            log.warning("warning: %s", message)
+
+    warnings.showwarning = showwarning
+    try:
+        yield log
+    finally:
+        warnings.showwarning = old[3]
+        log.removeHandler(handler)
+        log.setLevel(old[0])
+        log.propagate = old[1]
+        _state["command"] = old[2]
 
 
 class Progress:
-    """Prints ``[  12.3 s] message`` lines on stderr (silent with ``quiet=True``)."""
+    """Prints ``oma <command>: [  12.3 s] message`` lines on stderr (silent with ``quiet``).
 
-    def __init__(self, quiet: bool = False):
+    Parameters
+    ----------
+    quiet : bool
+        Print nothing.
+    command : str, optional
+        The command's name; default the running command's.
+    """
+
+    def __init__(self, quiet: bool = False, command: str | None = None):
         self.quiet = quiet
+        self.command = command
         self.start = time.perf_counter()
 
     def __call__(self, message: str) -> None:
         if not self.quiet:
-            print(f"[{time.perf_counter() - self.start:7.1f} s] {message}", file=sys.stderr,
-                  flush=True)
+            name = f"oma {self.command}" if self.command else command_name()
+            print(f"{name}: [{time.perf_counter() - self.start:7.1f} s] {message}",
+                  file=sys.stderr, flush=True)
