@@ -2,10 +2,12 @@
 
 Each subcommand lives in its own module of this package with two functions:
 ``add_parser(subparsers)`` and ``run(args) -> int``.  This module only collects
-them, so that commands can be added without touching each other.
+them, so that commands can be added without touching each other.  Command
+modules import nothing heavy at the top (numpy, scipy, matplotlib, numba are
+imported inside ``run``), so ``oma --help`` and the parsing are fast.
 
-Exit status: 0 on success, 2 on bad input (the message goes to stderr), 1 on
-other failures.
+Exit status: 0 on success, 2 on bad input or a bad output path (one line on
+stderr, no traceback), 1 on other failures, 130 when interrupted.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ import argparse
 import importlib
 import sys
 
-__all__ = ["main", "COMMANDS"]
+__all__ = ["main", "COMMANDS", "build_parser"]
 
 #: subcommand name -> module in oma.cli
 COMMANDS = {
@@ -29,13 +31,29 @@ COMMANDS = {
     "monitor": "monitor",
 }
 
+#: optional packages -> the bridge-oma extra that installs them
+EXTRAS = {"nptdms": "tdms", "pyuff": "uff"}
+
+
+def _version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return version("bridge-oma")
+    except Exception:  # not installed as a distribution (running from a source tree)
+        from .. import __version__
+
+        return __version__
+
 
 def build_parser() -> argparse.ArgumentParser:
-    from .. import __version__
+    """The ``oma`` parser with every subcommand whose module exists."""
+    from ._common import CONVENTION, HelpFormatter
 
     parser = argparse.ArgumentParser(
-        prog="oma", description="Operational modal analysis for bridge measurements.")
-    parser.add_argument("--version", action="version", version=f"oma {__version__}")
+        prog="oma", description="Operational modal analysis for bridge measurements.",
+        epilog=CONVENTION, formatter_class=HelpFormatter)
+    parser.add_argument("-V", "--version", action="version", version=f"oma {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, module in COMMANDS.items():
         try:
@@ -45,24 +63,91 @@ def build_parser() -> argparse.ArgumentParser:
                 raise
             continue  # command not built yet
         p = mod.add_parser(sub)
+        p.formatter_class = HelpFormatter  # defaults shown, no ``backticks``
         p.set_defaults(_run=mod.run)
     return parser
 
 
+def _missing_dependency(exc: ImportError) -> str:
+    name = (getattr(exc, "name", None) or "").split(".")[0]
+    text = str(exc)
+    if "pip install" in text:
+        return text
+    extra = EXTRAS.get(name.lower())
+    if extra:
+        return (f"this needs the optional package {name!r}; install it with "
+                f'pip install "bridge-oma[{extra}]"')
+    return (f"a required package is missing ({text}); reinstall oma with "
+            'pip install "bridge-oma[all]"')
+
+
+def _os_error(exc: OSError) -> str:
+    path = exc.filename if exc.filename is not None else ""
+    why = exc.strerror or str(exc)
+    if isinstance(exc, IsADirectoryError):
+        fix = "give a file name, not a folder"
+    elif isinstance(exc, NotADirectoryError):
+        fix = "a part of the path is a file, not a folder; choose another location"
+    elif isinstance(exc, PermissionError):
+        fix = "choose a writable location or fix the permissions"
+    elif isinstance(exc, FileNotFoundError):
+        fix = "check the path"
+    else:
+        fix = "check the path and the free space"
+    return f"{path}: {why}; {fix}" if path else f"{why}; {fix}"
+
+
 def main(argv=None) -> int:
+    """Run ``oma`` with ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
     parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if not argv:
+        parser.print_usage(sys.stderr)
+        print("oma: error: give a command (oma --help lists them)", file=sys.stderr)
+        return 2
     args = parser.parse_args(argv)
     if getattr(args, "_run", None) is None:
-        parser.print_help()
-        return 0
-    from ..io import ReadError
-
-    try:
-        return int(args._run(args) or 0)
-    except (ReadError, ValueError, KeyError, FileNotFoundError) as exc:
-        msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
-        print(f"oma {args.command}: error: {msg}", file=sys.stderr)
+        parser.print_usage(sys.stderr)
+        print("oma: error: give a command (oma --help lists them)", file=sys.stderr)
         return 2
+    from ._common import cli_logging
+
+    name = f"oma {args.command}"
+    verbose = int(getattr(args, "verbose", 0) or 0)
+    with cli_logging(args.command, quiet=bool(getattr(args, "quiet", False)), verbose=verbose):
+        try:
+            return int(args._run(args) or 0)
+        except SystemExit as exc:  # check_outputs already printed its line
+            code = exc.code
+            return code if isinstance(code, int) else (0 if code is None else 2)
+        except KeyboardInterrupt:
+            print(f"{name}: interrupted", file=sys.stderr)
+            return 130
+        except ImportError as exc:
+            if verbose:
+                import traceback
+
+                traceback.print_exc()
+            print(f"{name}: error: {_missing_dependency(exc)}", file=sys.stderr)
+            return 2
+        except (ValueError, KeyError, TypeError) as exc:
+            # ReadError, OutputError, ScenarioError are ValueErrors; messages name the fix
+            if isinstance(exc, TypeError) and "option" not in str(exc):
+                raise
+            if verbose:
+                import traceback
+
+                traceback.print_exc()
+            msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
+            print(f"{name}: error: {msg}", file=sys.stderr)
+            return 2
+        except OSError as exc:
+            if verbose:
+                import traceback
+
+                traceback.print_exc()
+            print(f"{name}: error: {_os_error(exc)}", file=sys.stderr)
+            return 2
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -43,13 +43,15 @@ LOGGER_NAME = "oma.cli"
 
 CONVENTION = """\
 every command keeps one convention:
-  -o/--out FILE   main output file          --report DIR   report folder (owned by oma)
-  --json FILE     machine output (- = stdout) --plot FILE    one figure
-  -q/--quiet      errors only                -v/--verbose   more detail
-  -V/--version    (top level)
-Outputs are checked before any work: an output that is one of the run's inputs, or the
-same file twice, is refused (exit 2); files are written atomically. Bad input exits 2
-with one line on stderr. Run "oma COMMAND --help" for the options of a command."""
+  -o/--out FILE    main output file
+  --report DIR     report folder (owned by oma; --force for a folder oma did not write)
+  --json FILE      machine output, strict JSON (--json - writes to standard output)
+  --plot FILE      one figure
+  -q/--quiet       errors only;   -v/--verbose   more detail
+  -V/--version     (top level)
+Outputs are checked before any work: an output that is one of the run's inputs, or
+the same file twice, is refused (exit 2); files are written atomically. Bad input
+exits 2 with one line on stderr. "oma COMMAND --help" lists a command's options."""
 
 _state = {"command": None}
 
@@ -77,7 +79,8 @@ class HelpFormatter(argparse.RawDescriptionHelpFormatter):
             return text
         d = action.default
         if (d is None or d is False or d is argparse.SUPPRESS or d == []
-                or isinstance(action, (argparse._HelpAction, argparse._VersionAction))):
+                or isinstance(action, (argparse._HelpAction, argparse._VersionAction,
+                                       argparse._CountAction))):
             return text
         if action.option_strings or action.nargs in ("?", "*"):
             text += " (default: %(default)s)"
