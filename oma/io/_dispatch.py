@@ -7,6 +7,7 @@ from pathlib import Path
 
 from ._build import COMMON_OPTIONS
 from ._errors import ReadError
+from ._limits import check_size, resolve_max_bytes
 
 __all__ = ["read", "write", "FORMATS", "WRITABLE", "format_of"]
 
@@ -23,15 +24,17 @@ SUFFIXES = {
 }
 
 #: format name -> options it accepts besides the common ones
+_TEXT = ("delimiter", "header", "time_column", "time_unit", "decimal", "max_bytes")
 FORMATS = {
-    "csv": ("delimiter", "header", "time_column", "decimal"),
-    "ascii": ("delimiter", "header", "time_column", "decimal"),
-    "mat": ("variable",),
-    "hdf5": ("dataset",),
-    "tdms": ("group",),
-    "uff": (),
-    "zip": ("member", "delimiter", "header", "time_column", "decimal"),
-    "gz": ("delimiter", "header", "time_column", "decimal"),
+    "csv": _TEXT,
+    "ascii": _TEXT,
+    "mat": ("variable", "allow_external", "max_bytes"),
+    "hdf5": ("dataset", "allow_external", "max_bytes"),
+    "tdms": ("group", "max_bytes"),
+    "uff": ("max_bytes",),
+    "cosmos": ("member", "max_bytes"),
+    "zip": ("member",) + _TEXT,
+    "gz": _TEXT,
 }
 
 #: formats :func:`write` produces
@@ -166,6 +169,9 @@ def read(path, format=None, **options):
     if p.stat().st_size == 0:
         raise ReadError("the file is empty (0 bytes); it may not have been written completely", p)
     reader = _reader(fmt)
+    if fmt in ("tdms", "uff"):  # their libraries load the whole file: bound the file itself
+        check_size(p.stat().st_size, resolve_max_bytes(options.pop("max_bytes", None)),
+                   "the file", p)
     try:
         return reader(p, **options)
     except (ReadError, ImportError, MemoryError):

@@ -25,10 +25,23 @@ Its shorter axis is taken as the channel axis (one row or column per channel).
 ``Fs`` or ``sr`` of the dataset, its group or the file; channel names from a
 ``channels`` attribute of matching length.  Without ``dataset=`` a file holding
 exactly one numeric 2-D dataset is read; otherwise the error lists the datasets.
+
+Nothing outside the file
+------------------------
+An HDF5 file can make a dataset out of bytes elsewhere: an external link to
+another file, external raw storage (``ds.external``), a virtual dataset whose
+sources are other files.  These are refused (a ReadError naming the link and
+its target) unless ``allow_external=True`` is passed for a trusted file; a soft
+link to a dataset that does not exist gets its own message.  A dataset whose
+declared shape would take more than the read limit (``max_bytes=``, see
+:mod:`oma.io._limits`) is refused before anything is read.
+:func:`open_dataset_safely` and :func:`check_dataset` do the same checks for
+code that reads a dataset in chunks itself.
 """
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
 import json
 
@@ -36,8 +49,166 @@ import numpy as np
 
 from ._build import Raw, finish
 from ._errors import ReadError
+from ._limits import check_size, resolve_max_bytes
 
-__all__ = ["read_hdf5", "write_hdf5", "FS_ATTRS"]
+__all__ = ["read_hdf5", "write_hdf5", "FS_ATTRS", "check_dataset", "get_dataset",
+           "open_dataset_safely"]
+
+_TRUST = "pass allow_external=True (read(..., allow_external=True)) only if the file is trusted"
+
+
+def check_dataset(ds, *, allow_external: bool = False, max_bytes=None, path=None,
+                  itemsize: int | None = 8):
+    """Refuse a dataset whose bytes live outside its file, or that is too large to load.
+
+    Parameters
+    ----------
+    ds : h5py.Dataset
+    allow_external : bool, optional
+        Accept external raw storage and virtual datasets with sources in other
+        files (default False: refused).
+    max_bytes : int or str, optional
+        Refuse when the declared shape would take more than this many bytes as
+        float64 (``itemsize`` bytes per value).  None: no size check (for code
+        that reads the dataset in chunks).
+    path : path-like, optional
+        The file, for messages (default ``ds.file.filename``).
+    itemsize : int, optional
+        Bytes per value once loaded (8 for float64; None: the stored dtype's).
+
+    Returns
+    -------
+    h5py.Dataset
+        ``ds`` itself.
+
+    Raises
+    ------
+    ReadError
+        Naming the dataset, the outside file, and the option that accepts it.
+    """
+    path = ds.file.filename if path is None else path
+    name = ds.name
+    if not allow_external:
+        ext = ds.external
+        if ext:
+            files = sorted({str(e[0]) for e in ext})
+            raise ReadError(f"dataset {name!r} stores its values in external file(s) {files}, "
+                            f"outside this file; they are not read: {_TRUST}", path)
+        if ds.is_virtual:
+            outside = sorted({str(s.file_name) for s in ds.virtual_sources()
+                              if str(s.file_name) not in (".", "")})
+            if outside:
+                raise ReadError(f"dataset {name!r} is a virtual dataset whose sources are in "
+                                f"other file(s) {outside}; they are not read: {_TRUST}", path)
+    if max_bytes is not None:
+        limit = resolve_max_bytes(max_bytes)
+        size = 1
+        for d in ds.shape:
+            size *= int(d)
+        check_size(size * (itemsize or ds.dtype.itemsize), limit,
+                   f"dataset {name!r} of declared shape {tuple(ds.shape)}", path)
+    return ds
+
+
+def _resolve(f, name: str, allow_external: bool, path, depth: int = 0):
+    """The object at ``name``, following hard and soft links, external ones only if allowed."""
+    import h5py
+
+    if depth > 16:
+        raise ReadError(f"{name!r}: more than 16 nested soft links (a loop?)", path)
+    parts = [p for p in str(name).split("/") if p]
+    obj = f["/"]
+    walked = ""
+    for k, part in enumerate(parts):
+        if not isinstance(obj, h5py.Group):
+            raise ReadError(f"{walked!r} is a dataset, not a group, so {name!r} does not exist",
+                            path)
+        link = obj.get(part, getlink=True)
+        here = walked + "/" + part
+        if link is None:
+            return None
+        if isinstance(link, h5py.ExternalLink):
+            if not allow_external:
+                raise ReadError(f"{here!r} is an external link to {link.path!r} in the file "
+                                f"{link.filename!r}, outside this file; it is not followed: "
+                                f"{_TRUST}", path)
+            obj = obj.get(part)
+            if obj is None:
+                raise ReadError(f"{here!r} is an external link to {link.path!r} in "
+                                f"{link.filename!r}, which cannot be opened", path)
+        elif isinstance(link, h5py.SoftLink):
+            target = link.path if link.path.startswith("/") else walked + "/" + link.path
+            obj = _resolve(f, target, allow_external, path, depth + 1)
+            if obj is None:
+                raise ReadError(f"{here!r} is a soft link to {link.path!r}, which does not exist "
+                                "in the file (a dangling link); give the dataset's own name "
+                                "with dataset=", path)
+        else:
+            obj = obj[part]
+        walked = here
+    return obj
+
+
+def get_dataset(f, name: str, *, allow_external: bool = False, path=None):
+    """The dataset ``name`` of the open file ``f``, refusing links outside the file.
+
+    Returns None when there is no object of that name.  External links are
+    refused (ReadError) unless ``allow_external``; a soft link to a missing
+    object is a ReadError of its own.  External storage and virtual sources are
+    checked too (:func:`check_dataset`, no size check).
+    """
+    import h5py
+
+    path = f.filename if path is None else path
+    obj = _resolve(f, name, allow_external, path)
+    if obj is None:
+        return None
+    if not isinstance(obj, h5py.Dataset):
+        raise ReadError(f"{name!r} is a group, not a dataset; give a dataset inside it with "
+                        f"dataset=", path)
+    return check_dataset(obj, allow_external=allow_external, path=path)
+
+
+@contextlib.contextmanager
+def open_dataset_safely(path, dataset: str, *, allow_external: bool = False, max_bytes=None):
+    """Open ``path`` and yield its dataset ``dataset``, with nothing read from outside the file.
+
+    For code that reads a dataset in chunks (``identify --stream``)::
+
+        with open_dataset_safely("long.h5", "data") as ds:
+            block = ds[:, 0:60000]
+
+    Parameters
+    ----------
+    path : path-like
+    dataset : str
+        Name of the dataset in the file.
+    allow_external : bool, optional
+        Follow external links and read external storage (trusted files only).
+    max_bytes : int or str, optional
+        Also refuse a dataset declared larger than this (as float64); default
+        None, no size check.
+
+    Raises
+    ------
+    ReadError
+        The file cannot be opened, the dataset is missing, is a group, or
+        points outside the file.
+    """
+    import h5py
+
+    try:
+        f = h5py.File(path, "r")
+    except (OSError, ValueError) as exc:
+        raise ReadError(f"this is not a readable HDF5 file ({exc})", path) from None
+    with f:
+        ds = get_dataset(f, dataset, allow_external=allow_external, path=path)
+        if ds is None:
+            raise ReadError(f"no dataset {dataset!r} in the file; numeric datasets are "
+                            f"{_numeric_datasets(f)[:12]}", path)
+        if max_bytes is not None:
+            check_dataset(ds, allow_external=allow_external, max_bytes=max_bytes, path=path)
+        yield ds
 
 FS_ATTRS = ("fs", "sampling_rate", "sample_rate", "Fs", "FS", "sr", "samplerate")
 
@@ -74,9 +245,11 @@ def _numeric_datasets(f):
     return found
 
 
-def read_hdf5(path, *, dataset=None, **common):
-    """Read an HDF5 record (see the module docstring for the layout)."""
+def read_hdf5(path, *, dataset=None, allow_external=False, max_bytes=None, **common):
+    """Read an HDF5 record (see the module docstring for the layout and the safety checks)."""
     import h5py
+
+    limit = resolve_max_bytes(max_bytes)
 
     try:
         f = h5py.File(path, "r")
@@ -85,8 +258,12 @@ def read_hdf5(path, *, dataset=None, **common):
                         "another format (pass format=)", path) from None
     with f:
         if dataset is None and f.attrs.get("oma_format") in ("oma-record", b"oma-record") \
-                and "data" in f:
-            return finish(_read_oma(f, path), fmt="hdf5", **common)
+                and f.get("data", getlink=True) is not None:
+            ds = get_dataset(f, "data", allow_external=allow_external, path=path)
+            if ds is None:
+                raise ReadError("the oma record's /data is missing", path)
+            check_dataset(ds, allow_external=allow_external, max_bytes=limit, path=path)
+            return finish(_read_oma(f, ds, path), fmt="hdf5", **common)
         if dataset is None:
             names = _numeric_datasets(f)
             two_d = [n for n in names if f[n].ndim == 2]
@@ -98,13 +275,14 @@ def read_hdf5(path, *, dataset=None, **common):
                 raise ReadError(f"not an oma HDF5 record, and it holds {len(names)} numeric "
                                 f"datasets {names[:12]}; pick one with dataset='<name>' (and fs=)",
                                 path)
-        if dataset not in f or not isinstance(f[dataset], h5py.Dataset):
+        ds = get_dataset(f, dataset, allow_external=allow_external, path=path)
+        if ds is None:
             raise ReadError(f"dataset={dataset!r} is not a dataset of the file; numeric datasets "
                             f"are {_numeric_datasets(f)[:12]}", path)
-        ds = f[dataset]
         if ds.dtype.kind not in "fiu" or ds.ndim not in (1, 2):
             raise ReadError(f"dataset {dataset!r} is not a numeric 1-D or 2-D array "
                             f"(dtype {ds.dtype}, shape {ds.shape})", path)
+        check_dataset(ds, allow_external=allow_external, max_bytes=limit, path=path)
         arr = np.asarray(ds[()], dtype=np.float64)
         if arr.ndim == 1:
             arr = arr[None, :]
@@ -123,8 +301,7 @@ def read_hdf5(path, *, dataset=None, **common):
     return finish(raw, fmt="hdf5", **common)
 
 
-def _read_oma(f, path) -> Raw:
-    ds = f["data"]
+def _read_oma(f, ds, path) -> Raw:
     if ds.ndim != 2 or ds.dtype.kind not in "fiu":
         raise ReadError(f"/data must be a numeric (n_channels, n_samples) array, got dtype "
                         f"{ds.dtype} and shape {ds.shape}", path)

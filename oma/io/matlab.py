@@ -26,6 +26,7 @@ import numpy as np
 
 from ._build import Raw, finish
 from ._errors import ReadError
+from ._limits import check_size, resolve_max_bytes
 
 __all__ = ["read_mat", "write_mat"]
 
@@ -77,14 +78,40 @@ def _is_numeric_array(v) -> bool:
     return a.dtype.kind in "fiu" and a.ndim in (1, 2) and a.size > 1 and min(a.shape) >= 1
 
 
-def read_mat(path, *, variable=None, **common):
-    """Read a MATLAB file (see the module docstring)."""
-    import h5py
-
-    if h5py.is_hdf5(str(path)):
-        return _read_v73(path, variable, common)
+def _declared_v5_bytes(path) -> int:
+    """Bytes the numeric variables of a v5 file declare (as float64), from their headers only."""
     import scipy.io
 
+    total = 0
+    for _name, shape, cls in scipy.io.whosmat(str(path)):
+        n = 1
+        for d in shape:
+            n *= int(d)
+        if cls not in ("char", "cell", "struct", "object", "function_handle", "opaque"):
+            total += 8 * n
+    return total
+
+
+def read_mat(path, *, variable=None, allow_external=False, max_bytes=None, **common):
+    """Read a MATLAB file (see the module docstring).
+
+    ``max_bytes`` bounds what the declared arrays may take as float64 (see
+    :mod:`oma.io._limits`); ``allow_external`` lets a v7.3 (HDF5) file follow
+    links and storage outside itself (see :mod:`oma.io.hdf5`).
+    """
+    import h5py
+
+    limit = resolve_max_bytes(max_bytes)
+    if h5py.is_hdf5(str(path)):
+        return _read_v73(path, variable, common, allow_external, limit)
+    import scipy.io
+
+    try:
+        declared = _declared_v5_bytes(path)
+    except Exception as exc:
+        raise ReadError(f"this is not a readable MATLAB file ({type(exc).__name__}: {exc}); it may "
+                        "be truncated or of another format", path) from None
+    check_size(declared, limit, "the arrays the MATLAB file declares", path)
     try:
         m = scipy.io.loadmat(str(path), squeeze_me=False, struct_as_record=True,
                              chars_as_strings=True)
@@ -162,8 +189,10 @@ def _oma_raw(m, path) -> Raw:
                t0=t0, positions=pos, directions=dirs)
 
 
-def _read_v73(path, variable, common):
+def _read_v73(path, variable, common, allow_external=False, limit=None):
     import h5py
+
+    from .hdf5 import _resolve, check_dataset
 
     try:
         f = h5py.File(str(path), "r")
@@ -171,7 +200,16 @@ def _read_v73(path, variable, common):
         raise ReadError(f"this MATLAB v7.3 (HDF5) file cannot be opened ({exc})", path) from None
     with f:
         keys = [k for k in f.keys() if not k.startswith("#")]
-        dsets = {k: f[k] for k in keys if isinstance(f[k], h5py.Dataset)}
+        dsets = {}
+        for k in keys:
+            if variable is not None and k != variable and k not in _FS_NAMES:
+                continue
+            obj = _resolve(f, k, allow_external, path)  # refuses links out of the file
+            if not isinstance(obj, h5py.Dataset):
+                continue  # MATLAB structs and references are groups
+            d = check_dataset(obj, allow_external=allow_external, path=path)
+            if d is not None:
+                dsets[k] = d
         fs = None
         for k in _FS_NAMES:
             if k in dsets and dsets[k].size == 1 and dsets[k].dtype.kind in "fiu":
@@ -191,6 +229,7 @@ def _read_v73(path, variable, common):
         d = dsets[variable]
         if d.dtype.kind not in "fiu" or d.ndim not in (1, 2):
             raise ReadError(f"variable {variable!r} is not a numeric 1-D or 2-D array", path)
+        check_dataset(d, allow_external=allow_external, max_bytes=limit, path=path)
         arr = _orient(d[()], None)
     raw = Raw(path=str(path), columns=list(arr), names=[f"ch{i}" for i in range(arr.shape[0])],
               fs=fs, meta={"variable": variable, "mat_version": "7.3"})
