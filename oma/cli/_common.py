@@ -36,7 +36,7 @@ __all__ = ["Progress", "HelpFormatter", "CONVENTION", "add_out", "add_json", "ad
            "add_plot", "add_force", "add_quiet_verbose", "add_read_options", "read_kwargs",
            "read_inputs", "check_outputs", "write_text_output", "write_json_output",
            "save_figure", "report_folder", "say", "note", "command_name", "cli_logging",
-           "LOGGER_NAME"]
+           "LOGGER_NAME", "cli_advice"]
 
 #: name of the logger the command messages go to
 LOGGER_NAME = "oma.cli"
@@ -66,7 +66,7 @@ def command_name() -> str:
 _TICKS = re.compile(r"``([^`]*)``")
 
 
-class HelpFormatter(argparse.RawDescriptionHelpFormatter):
+class HelpFormatter(argparse.HelpFormatter):
     """Shows every option's default (unless the help already says it) and drops ``backticks``.
 
     Defaults of None and False (flags) are not shown: the help text says what
@@ -88,6 +88,11 @@ class HelpFormatter(argparse.RawDescriptionHelpFormatter):
 
     def _format_text(self, text):
         return super()._format_text(_TICKS.sub(r"\1", text) if text else text)
+
+    def _fill_text(self, text, width, indent):
+        if "\n" in text.strip("\n"):  # laid out by hand (the epilog): keep the lines
+            return "".join(indent + line for line in text.splitlines(keepends=True))
+        return super()._fill_text(text, width, indent)
 
 
 # ----------------------------------------------------------------------------- options
@@ -428,3 +433,29 @@ class Progress:
             name = f"oma {self.command}" if self.command else command_name()
             print(f"{name}: [{time.perf_counter() - self.start:7.1f} s] {message}",
                   file=sys.stderr, flush=True)
+
+
+# ----------------------------------------------------------------------------- advice
+_ADVICE_KEYS = ("time_column", "fill_gaps", "resample", "member", "variable", "dataset", "group",
+                "format", "decimal", "delimiter", "channels", "units", "sensitivity", "layout",
+                "inputs")
+_ADVICE = [
+    (re.compile(r"\bresample=True\b"), "--resample"),
+    (re.compile(r"\b(?:read\([^)]*\bfs=([0-9.]+)\))"), r"--fs \1"),
+    (re.compile(r"\bfs=<Hz>"), "--fs HZ"),
+    (re.compile(r"\bfs=([0-9][0-9.]*)"), r"--fs \1"),
+    (re.compile(r"\bfs=(?=[\s,;.)]|$)"), "--fs HZ"),
+    (re.compile(r"\bfrequencies=\[([^\]]*)\]"),
+     lambda m: "--frequencies " + ",".join(v.strip() for v in m.group(1).split(","))),
+    (re.compile(r"\b(" + "|".join(_ADVICE_KEYS) + r")=(\'[^\']*\'|\"[^\"]*\"|<[^>]*>|[^\s,;)]+)?"),
+     lambda m: "--" + m.group(1).replace("_", "-")
+     + ((" " + m.group(2).strip("'\"")) if m.group(2) else "")),
+]
+
+
+def cli_advice(message: str) -> str:
+    """Rephrase the library's keyword advice (``fs=40``, ``resample=True``, ``member=...``)
+    in the words of the command line (``--fs 40``, ``--resample``, ``--member ...``)."""
+    for pattern, repl in _ADVICE:
+        message = pattern.sub(repl, message)
+    return message

@@ -20,11 +20,17 @@ Progress over the model orders goes to stderr.
 
 from __future__ import annotations
 
-import json
 import re
 import sys
 
-__all__ = ["add_parser", "run", "parse_orders", "cli_message"]
+from ._common import (add_json, add_out, add_plot, add_quiet_verbose, add_read_options,
+                      check_outputs, cli_advice, read_inputs, read_kwargs, save_figure, say,
+                      write_json_output)
+
+__all__ = ["add_parser", "run", "parse_orders", "cli_message", "METHODS"]
+
+#: methods of ``--method`` (okid-era needs ``--inputs``)
+METHODS = ["era", "ssi-cov", "ssi-data", "fdd", "efdd", "okid-era"]
 
 # the library's advice about the sampling rate ("pass fs=<Hz>, e.g. read(path, fs=40.0)")
 # in the words of the command line ("give --fs HZ, e.g. --fs 40.0")
@@ -44,7 +50,7 @@ def cli_message(message: str) -> str:
     """Rephrase the library's ``fs=`` advice for the command line (``--fs HZ``)."""
     for pattern, repl in _FS_PHRASES:
         message = pattern.sub(repl, message)
-    return message
+    return cli_advice(message)
 
 
 def parse_orders(text: str):
@@ -75,38 +81,39 @@ def _pair(text: str, name: str):
 
 def add_parser(subparsers):
     p = subparsers.add_parser(
-        "identify", help="identify modes of an ambient record (SSI, ERA, FDD, EFDD)",
+        "identify", help="identify modes of an ambient record (SSI, ERA, FDD, EFDD, OKID-ERA)",
         description="Identify frequencies, damping ratios and mode shapes of an ambient record "
-                    "and write the automatically selected modes as JSON.")
-    p.add_argument("file", metavar="FILE", help="record file (csv, asc, mat, h5, tdms, uff, gz)")
-    p.add_argument("--method", default="ssi-cov",
-                   choices=["era", "ssi-cov", "ssi-data", "fdd", "efdd"],
-                   help="identification method (default ssi-cov)")
+                    "and write the automatically selected modes as JSON. With --method okid-era "
+                    "and --inputs, the measured input channels (ground motion, a force) are used "
+                    "for input-output identification.")
+    p.add_argument("file", metavar="FILE", help="record file (csv, asc, mat, h5, tdms, uff, zip, gz)")
+    p.add_argument("--method", default="ssi-cov", choices=METHODS,
+                   help="identification method")
+    p.add_argument("--inputs", nargs="+", default=None, metavar="CH",
+                   help="okid-era: the channels that hold the measured input (the others are "
+                        "the responses)")
     p.add_argument("--orders", default="2:120", metavar="START:STOP[:STEP]",
-                   help="model orders of the state-space methods (default 2:120, step 2)")
-    p.add_argument("--fs", type=float, default=None, metavar="HZ",
-                   help="sampling rate for files that do not store one")
+                   help="model orders of the state-space methods (step 2 if omitted)")
     p.add_argument("--freq-range", default=None, metavar="LOW:HIGH",
-                   help="band of interest, Hz")
+                   help="band of interest, Hz (default: the whole band)")
     p.add_argument("--frequencies", default=None, metavar="F1,F2,...",
-                   help="manual selection: one mode near each frequency, Hz")
+                   help="manual selection: one mode near each frequency, Hz (default: automatic)")
     p.add_argument("--ref-channels", default=None, metavar="A,B,...",
-                   help="reference channels of the state-space methods")
+                   help="reference channels of the state-space methods (default: all channels)")
     p.add_argument("--block-rows", type=int, default=None, metavar="I",
-                   help="block rows of the Hankel matrix")
-    p.add_argument("--out", default=None, metavar="modes.json",
-                   help="write the JSON here (default stdout)")
-    p.add_argument("--plot", default=None, metavar="stab.png",
-                   help="save the stabilisation diagram (or singular values for FDD/EFDD)")
+                   help="block rows of the Hankel matrix (default: from the lowest frequency and "
+                        "the highest order)")
+    add_out(p, metavar="modes.json", help="write the modes JSON here (default: standard output)")
+    add_json(p, help="write the modes JSON here too ('-' for standard output)")
+    add_plot(p, metavar="stab.png",
+             help="save the stabilisation diagram (or the singular values for FDD/EFDD)")
     p.add_argument("--stream", action="store_true",
                    help="HDF5 only, ssi-cov / era: accumulate the correlations chunk by chunk "
                         "without loading the record (for records of many hours)")
-    p.add_argument("--dataset", default="data", metavar="NAME",
-                   help="HDF5 dataset for --stream (default 'data', the oma layout), shape "
-                        "(n_channels, n_samples) or (n_samples, n_channels)")
     p.add_argument("--chunk-seconds", type=float, default=600.0, metavar="S",
-                   help="chunk length for --stream (default 600 s)")
-    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+                   help="chunk length for --stream, s")
+    add_quiet_verbose(p)
+    add_read_options(p, fs_help="sampling rate for files that do not store one, Hz")
     return p
 
 
@@ -127,11 +134,12 @@ def _stream(args, orders, freq_range, freqs, refs, progress):
     except OSError as exc:
         raise ReadError(f"cannot open as HDF5 for --stream: {exc}", args.file) from None
     with fh:
-        if args.dataset not in fh:
-            raise ReadError(f"no dataset {args.dataset!r} (give --dataset NAME)", args.file)
-        ds = fh[args.dataset]
+        name = args.dataset or "data"
+        if name not in fh:
+            raise ReadError(f"no dataset {name!r} (give --dataset NAME)", args.file)
+        ds = fh[name]
         if ds.ndim != 2:
-            raise ReadError(f"dataset {args.dataset!r} has shape {ds.shape}; --stream needs 2-D",
+            raise ReadError(f"dataset {name!r} has shape {ds.shape}; --stream needs 2-D",
                             args.file)
         transposed = ds.shape[0] > ds.shape[1]
         n_ch, n = (ds.shape[1], ds.shape[0]) if transposed else ds.shape
@@ -173,11 +181,48 @@ def _stream(args, orders, freq_range, freqs, refs, progress):
     return modes, stab, fs, n
 
 
-def run(args) -> int:
-    from ..identify._common import progress_printer
-    from ..identify.auto import run_identification
-    from ..io import read
+def _check_inputs_option(args):
+    if args.method == "okid-era" and not args.inputs:
+        raise ValueError("--method okid-era needs the measured input channels: give --inputs CH "
+                         "[CH ...] (oma info FILE lists the channels)")
+    if args.inputs and args.method != "okid-era":
+        raise ValueError(f"--inputs is for --method okid-era (input-output identification), not "
+                         f"--method {args.method}: drop --inputs or use --method okid-era")
+    if args.stream and args.method not in ("ssi-cov", "era"):
+        raise ValueError(f"--stream works with --method ssi-cov or era, not {args.method!r}")
 
+
+def _identify(record, args, orders, freq_range, freqs, refs, progress):
+    from ..identify.auto import run_identification
+
+    extra = {}
+    if args.method == "okid-era":
+        missing = [c for c in args.inputs if c not in record.channels]
+        if missing:
+            raise ValueError(f"--inputs {' '.join(missing)}: not channel(s) of {args.file}; its "
+                             f"channels are {', '.join(record.channels)}")
+        extra["inputs"] = list(args.inputs)
+        from ..identify import auto
+
+        if "okid-era" not in getattr(auto, "METHODS", ()):
+            raise ValueError("--method okid-era is not available in this version of the "
+                             "identifier (input-output identification); use --method ssi-cov "
+                             "on the response channels (--channels) meanwhile")
+    try:
+        return run_identification(record, args.method, orders=orders, freq_range=freq_range,
+                                  frequencies=freqs, n_block_rows=args.block_rows,
+                                  ref_channels=refs, progress=progress, **extra)
+    except TypeError as exc:
+        if "inputs" in str(exc):
+            raise ValueError(f"--inputs: the identifier does not take measured inputs for "
+                             f"--method {args.method} ({exc})") from None
+        raise
+
+
+def run(args) -> int:
+    _check_inputs_option(args)
+    # outputs before any work: never an input, never the same file twice
+    check_outputs(args, inputs=[args.file, *read_inputs(args)])
     orders = parse_orders(args.orders)
     freq_range = None if args.freq_range is None else _pair(args.freq_range, "--freq-range")
     freqs = None
@@ -188,12 +233,16 @@ def run(args) -> int:
             raise ValueError(f"--frequencies {args.frequencies!r} must be numbers separated by "
                              "commas, e.g. 1.2,3.9") from None
     refs = None if not args.ref_channels else args.ref_channels.split(",")
-    progress = None if args.quiet else progress_printer(args.method)
+
+    from ..identify._common import progress_printer
+    from ..io import read
+
+    progress = None if args.quiet else progress_printer(f"oma identify: {args.method}")
     record = None
     if args.stream:
         modes, stab, fs, n_samples = _stream(args, orders, freq_range, freqs, refs, progress)
     else:
-        opts = {} if args.fs is None else {"fs": args.fs}
+        opts = read_kwargs(args, args.file)
         try:
             record = read(args.file, **opts)
         except ValueError as exc:  # ReadError too; its message already names the file
@@ -202,14 +251,9 @@ def run(args) -> int:
                 raise
             raise ValueError(text) from None
         fs, n_samples = record.fs, record.n_samples
-        if not args.quiet:
-            print(f"oma identify: {args.file}: {record.n_channels} channels x "
-                  f"{record.n_samples} samples at {record.fs:g} Hz, method {args.method}",
-                  file=sys.stderr)
-        modes, stab = run_identification(record, args.method, orders=orders,
-                                         freq_range=freq_range, frequencies=freqs,
-                                         n_block_rows=args.block_rows, ref_channels=refs,
-                                         progress=progress)
+        say(f"{args.file}: {record.n_channels} channels x {record.n_samples} samples at "
+            f"{record.fs:g} Hz, method {args.method}")
+        modes, stab = _identify(record, args, orders, freq_range, freqs, refs, progress)
     d = modes.to_dict()
     mpc = list(modes.meta.get("mpc", []))
     for i, m in enumerate(d["modes"]):
@@ -221,18 +265,13 @@ def run(args) -> int:
            else [orders.start, orders.stop - 1, orders.step],
            "freq_range": None if freq_range is None else list(freq_range),
            "positions": d["positions"], "meta": d["meta"]}
-    text = json.dumps(out, indent=2)
-    if args.out:
-        with open(args.out, "w") as fh:
-            fh.write(text + "\n")
-    else:
-        print(text)
+    if args.method == "okid-era":
+        out["inputs"] = list(args.inputs)
+    if args.out or not args.json:
+        write_json_output(args.out, out)
+    if args.json:
+        write_json_output(args.json, out)
     if args.plot:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
         from ..signal.spectral import anpsd
 
         if stab is not None:
@@ -245,9 +284,7 @@ def run(args) -> int:
             from ..plot.spectra import plot_singular_values
 
             fig, _ = plot_singular_values(fdd_svd(record), modes=modes)
-        fig.savefig(args.plot, dpi=110)
-        plt.close(fig)
-    if not args.quiet:
-        for f, z in zip(modes.frequency_hz, modes.damping_ratio):
-            print(f"  {f:10.4f} Hz  zeta {100 * z:6.3f} %", file=sys.stderr)
+        save_figure(fig, args.plot, dpi=110)
+    for f, z in zip(modes.frequency_hz, modes.damping_ratio):
+        say(f"  {f:10.4f} Hz  zeta {100 * z:6.3f} %")
     return 0
