@@ -17,12 +17,12 @@ A file that cannot be read gives its error on stderr; the exit status is then 2
 from __future__ import annotations
 
 import datetime as _dt
-import json
 import math
 import sys
 import warnings
 
-import numpy as np
+from ._common import (add_json, add_out, add_quiet_verbose, add_read_options, check_outputs,
+                      cli_advice, read_inputs, read_kwargs, write_text_output)
 
 __all__ = ["add_parser", "run", "summarise"]
 
@@ -34,13 +34,35 @@ def add_parser(subparsers):
                     "units, min/max/RMS per channel and quality flags (dead, clipped, NaN).")
     p.add_argument("files", nargs="+", metavar="FILE", help="record files (csv, asc, mat, h5, tdms, "
                    "uff, zip, gz)")
-    p.add_argument("--fs", type=float, default=None, metavar="HZ",
-                   help="sampling rate for files that do not store one (plain ASCII matrices)")
-    p.add_argument("--layout", default=None, metavar="FILE",
-                   help="sensor layout (CSV or TOML) merged into each record")
-    p.add_argument("--format", default=None, help="file format, overriding the suffix")
-    p.add_argument("--json", action="store_true", help="one JSON object per file, one per line")
+    add_out(p, help="write the table here (default: standard output)")
+    add_json(p, flag_compatible=True,
+             help="write one JSON object per file, one per line, to FILE.json ('-' or a bare "
+                  "--json: standard output)")
+    add_quiet_verbose(p)
+    add_read_options(p, fs_help="sampling rate for files that do not store one (plain ASCII "
+                                "matrices), Hz; files that store one keep theirs")
     return p
+
+
+_JSON_SUFFIXES = (".json", ".jsonl", ".ndjson")
+
+
+def _check_json_target(args) -> None:
+    """The old flag form ``--json FILE...``: a bare ``--json`` took the first record as its value.
+
+    A value without a JSON suffix (.json, .jsonl, .ndjson) is such a record:
+    it goes back to the files, and the JSON goes to standard output (never
+    over the record).
+    """
+    j = args.json
+    if j is None or j == "-":
+        return
+    from pathlib import Path
+
+    p = Path(j)
+    if p.suffix.lower() not in _JSON_SUFFIXES:
+        args.files = [j, *args.files]
+        args.json = "-"
 
 
 def _num(v):
@@ -50,6 +72,8 @@ def _num(v):
 
 def summarise(rec, path) -> dict:
     """The JSON-able summary of one Record that ``oma info --json`` prints."""
+    import numpy as np
+
     stats = {}
     for name, x in zip(rec.channels, rec.data):
         good = x[np.isfinite(x)]
@@ -110,37 +134,40 @@ def _table(s: dict) -> str:
 
 
 def run(args) -> int:
+    _check_json_target(args)
+    check_outputs(args, inputs=[*args.files, *read_inputs(args)])
+    from .._output import dumps_strict
     from ..io import QualityWarning, ReadError, read
 
     status = 0
-    options = {}
-    if args.layout is not None:
-        options["layout"] = args.layout
-    for k, path in enumerate(args.files):
+    tables, lines = [], []
+    for path in args.files:
         try:
+            options = read_kwargs(args, path)
+            fs = options.pop("fs", None)
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", QualityWarning)  # shown as flags below
                 try:
-                    rec = read(path, format=args.format, **options)
+                    rec = read(path, **options)
                 except ReadError:
-                    if args.fs is None:
+                    if fs is None:
                         raise
                     # --fs is for files that do not store a rate; files that do keep theirs
-                    rec = read(path, format=args.format, fs=args.fs, **options)
+                    rec = read(path, fs=fs, **options)
         except (ReadError, ValueError, TypeError) as exc:
-            msg = str(exc)
-            if "pass fs=" in msg and args.fs is None:
-                msg += " (on the command line: --fs HZ)"
+            msg = cli_advice(str(exc))
             if len(args.files) == 1:
                 raise ValueError(msg) from None  # the dispatcher: message, status 2
             print(f"oma info: error: {msg}", file=sys.stderr)
             status = 2
             continue
         s = summarise(rec, path)
-        if args.json:
-            print(json.dumps(s, allow_nan=False))
-        else:
-            if k:
-                print()
-            print(_table(s))
+        if args.json is not None:
+            lines.append(dumps_strict(s))
+        if args.json is None or args.out:
+            tables.append(_table(s))
+    if lines:
+        write_text_output(args.json, "\n".join(lines))
+    if tables:
+        write_text_output(args.out, "\n\n".join(tables))
     return status
