@@ -32,7 +32,7 @@ def add_parser(subparsers):
         "info", help="summarise record files: channels, fs, duration, units, stats, quality",
         description="Read each record file and print its channels, sampling rate, duration, "
                     "units, min/max/RMS per channel and quality flags (dead, clipped, NaN).")
-    p.add_argument("files", nargs="+", metavar="FILE", help="record files (csv, asc, mat, h5, tdms, "
+    p.add_argument("files", nargs="*", metavar="FILE", help="record files (csv, asc, mat, h5, tdms, "
                    "uff, zip, gz)")
     add_out(p, help="write the table here (default: standard output)")
     add_json(p, flag_compatible=True,
@@ -135,6 +135,8 @@ def _table(s: dict) -> str:
 
 def run(args) -> int:
     _check_json_target(args)
+    if not args.files:
+        raise ValueError("give at least one record file: oma info FILE [FILE ...]")
     check_outputs(args, inputs=[*args.files, *read_inputs(args)])
     from .._output import dumps_strict
     from ..io import QualityWarning, ReadError, read
