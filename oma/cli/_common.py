@@ -36,7 +36,7 @@ __all__ = ["Progress", "HelpFormatter", "CONVENTION", "add_out", "add_json", "ad
            "add_plot", "add_force", "add_quiet_verbose", "add_read_options", "read_kwargs",
            "read_inputs", "check_outputs", "write_text_output", "write_json_output",
            "save_figure", "report_folder", "say", "note", "command_name", "cli_logging",
-           "LOGGER_NAME", "cli_advice"]
+           "LOGGER_NAME", "cli_advice", "scenario_inputs"]
 
 #: name of the logger the command messages go to
 LOGGER_NAME = "oma.cli"
@@ -262,6 +262,27 @@ def read_inputs(args) -> list:
     """Files named by the reading options that are inputs of the run (the layout file)."""
     lay = getattr(args, "layout", None)
     return [lay] if isinstance(lay, str) and lay else []
+
+
+def scenario_inputs(scenario) -> list:
+    """Every file a scenario run reads: the scenario file, its ambient and passage records.
+
+    ``scenario`` is a loaded :class:`oma.scenario.Scenario` or a path (then the
+    file is loaded; a scenario that cannot be loaded gives just its path, and
+    the command's own loading reports the error).
+    """
+    if isinstance(scenario, (str, bytes)) or hasattr(scenario, "__fspath__"):
+        try:
+            from ..scenario import load_scenario
+
+            scenario = load_scenario(scenario)
+        except Exception:
+            return [scenario]
+    files = [scenario.path]
+    if getattr(scenario, "ambient", None) is not None:
+        files.append(scenario.ambient)
+    files.extend(p.file for p in getattr(scenario, "passages", ()))
+    return files
 
 
 # ----------------------------------------------------------------------------- outputs

@@ -12,10 +12,9 @@ read (else ``--fs`` and ``--duration``).
 from __future__ import annotations
 
 import math
-import sys
 from pathlib import Path
 
-import numpy as np
+from ._common import add_out, add_quiet_verbose, check_outputs, say, scenario_inputs
 
 __all__ = ["add_parser", "run", "bridge_from_scenario", "passage_model"]
 
@@ -23,22 +22,27 @@ __all__ = ["add_parser", "run", "bridge_from_scenario", "passage_model"]
 def add_parser(subparsers):
     p = subparsers.add_parser(
         "simulate", help="simulate one passage of a scenario and write the record",
-        description="Simulate passage N of a scenario file (SCENARIO.md) with the Newmark "
-                    "moving-load / vehicle-bridge simulator and write the deck response at the "
-                    "sensors as a record file (time column + one column per sensor).")
+        description="Simulate passage N of a scenario file (see the scenario file format in the "
+                    "documentation) with the Newmark moving-load / vehicle-bridge simulator and "
+                    "write the deck response at the sensors as a record file (time column + one "
+                    "column per sensor).")
     p.add_argument("scenario", metavar="SCENARIO", help="scenario TOML file")
     p.add_argument("--passage", type=int, default=1, metavar="N", help="passage number (from 1)")
-    p.add_argument("--out", required=True, metavar="FILE",
-                   help="output record (.csv, .h5, .tdms, .mat, .uff)")
-    p.add_argument("--quantity", choices=("acceleration", "displacement"), default="acceleration")
+    add_out(p, required=True,
+            help="output record (.csv, .h5, .tdms, .mat, .uff); never one of the scenario's "
+                 "records")
+    p.add_argument("--quantity", choices=("acceleration", "displacement"), default="acceleration",
+                   help="simulated quantity at the sensors")
     p.add_argument("--modes", default=None, metavar="FILE",
-                   help="ModalSet file (JSON/HDF5) parameterising the bridge instead of [bridge.beam]")
+                   help="ModalSet file (JSON/HDF5) parameterising the bridge (default: "
+                        "[bridge.beam] of the scenario, else modes identified from [ambient])")
     p.add_argument("--fs", type=float, default=None, metavar="HZ",
                    help="output sampling rate (default: that of the passage's record)")
     p.add_argument("--duration", type=float, default=None, metavar="S",
                    help="record length (default: that of the passage's record)")
     p.add_argument("--vehicle-model", choices=("moving_force", "full"), default="moving_force",
                    help="moving_force: static axle loads; full: each vehicle's dynamics")
+    add_quiet_verbose(p)
     return p
 
 
@@ -62,8 +66,7 @@ def bridge_from_scenario(scenario, modes=None):
                          "[bridge.beam] table, no [ambient] record to identify modes from, and no "
                          "--modes file was given; pass --modes modes.json (oma identify ...) or "
                          "add [bridge.beam]")
-    print("oma simulate: identifying the modes from the ambient record (give --modes to skip)",
-          file=sys.stderr)
+    say("identifying the modes from the ambient record (give --modes to skip)")
     modes = _with_scenario_positions(campaign.identify_modes(scenario), scenario)
     return campaign.bridge_model(scenario, modes)
 
@@ -83,6 +86,8 @@ def _load_modes(path):
 
 def _with_scenario_positions(ms, scenario):
     """Fill unknown channel positions/directions of a ModalSet from the scenario's sensors."""
+    import numpy as np
+
     pos = np.array(ms.positions, dtype=float).reshape(-1, 3)
     dirs = list(ms.directions)
     changed = False
@@ -107,12 +112,19 @@ def passage_model(scenario, index: int, bridge, *, vehicle_model: str = "moving_
 
 
 def run(args) -> int:
-    from ..io import ReadError, write
     from ..scenario import load_scenario
-    from ..sim import simulate
 
     scenario = load_scenario(args.scenario)
     p = scenario.passage(args.passage)
+    # outputs before any work: never the scenario, its records or the modes file
+    check_outputs(args, inputs=[*scenario_inputs(scenario), args.modes])
+
+    import numpy as np
+
+    from .._output import atomic_path
+    from ..io import ReadError, write
+    from ..sim import simulate
+
     bridge = bridge_from_scenario(scenario, args.modes)
     fs, duration = args.fs, args.duration
     if fs is None or duration is None:
@@ -128,14 +140,14 @@ def run(args) -> int:
                    quantity=args.quantity)
     missing = [n for n in scenario.sensor_names if n not in res.record.channels]
     if missing:
-        print(f"oma simulate: note: sensors {missing} are not vertical and were not simulated",
-              file=sys.stderr)
-    out = write(res.record, args.out)
+        say(f"note: sensors {missing} are not vertical and were not simulated")
+    with atomic_path(args.out) as tmp:
+        write(res.record, tmp)
     peak = float(np.max(np.abs(res.record.data)))
     unit = res.record.units[0]
     print(f"passage {p.index}: train {p.train_name!r} at {model.entry_speed:g} m/s ({p.direction}), "
           f"{bridge.n_modes} modes up to {bridge.max_frequency:.2f} Hz, dt = {res.dt:.3g} s; "
-          f"max |{args.quantity}| = {peak:.4g} {unit}; wrote {out}")
+          f"max |{args.quantity}| = {peak:.4g} {unit}; wrote {args.out}")
     if not math.isfinite(peak):  # pragma: no cover - simulate refuses this already
         return 1
     return 0
