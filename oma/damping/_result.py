@@ -10,7 +10,10 @@ import numpy as np
 
 from ..core.record import Record
 
-__all__ = ["DampingEstimate", "as_decay"]
+__all__ = ["DampingEstimate", "as_decay", "QUALITIES"]
+
+#: quality flags of a fit, best first ('unrated' when not assessed)
+QUALITIES = ("good", "uncertain", "bad", "unrated")
 
 
 @dataclass(frozen=True, eq=False)
@@ -51,6 +54,13 @@ class DampingEstimate:
         Start of the fitted segment in the time of the record it was cut from, s.
     meta : mapping
         Parameters of the fit (order, band, variant, rejected poles, ...).
+    quality : {'unrated', 'good', 'uncertain', 'bad'}
+        How far the fit can be trusted (see :func:`oma.damping.rate_fit`).
+    reasons : tuple of str
+        Why the fit is not ``good`` (plain words with the numbers).
+    frequency_std, damping_std : ndarray, shape (n_components,)
+        Standard deviation of each component's frequency (Hz) and damping
+        ratio; NaN when not estimated.  ``meta['uncertainty']`` says from what.
     """
 
     frequency_hz: np.ndarray
@@ -64,6 +74,10 @@ class DampingEstimate:
     n_samples: int
     t_start: float = 0.0
     meta: Mapping = field(default_factory=dict)
+    quality: str = "unrated"
+    reasons: tuple = ()
+    frequency_std: np.ndarray | None = None
+    damping_std: np.ndarray | None = None
 
     def __post_init__(self):
         f = np.atleast_1d(np.asarray(self.frequency_hz, dtype=np.float64))
@@ -89,6 +103,30 @@ class DampingEstimate:
         object.__setattr__(self, "n_samples", int(self.n_samples))
         object.__setattr__(self, "t_start", float(self.t_start))
         object.__setattr__(self, "meta", MappingProxyType(dict(self.meta)))
+        if self.quality not in QUALITIES:
+            raise ValueError(f"quality={self.quality!r} must be one of {QUALITIES}")
+        object.__setattr__(self, "reasons", tuple(str(r) for r in self.reasons))
+        for name in ("frequency_std", "damping_std"):
+            v = getattr(self, name)
+            v = np.full(f.size, np.nan) if v is None else \
+                np.broadcast_to(np.asarray(v, dtype=np.float64), f.shape)[order].copy()
+            v.flags.writeable = False
+            object.__setattr__(self, name, v)
+
+    def with_quality(self, quality: str, reasons=(), *, frequency_std=None, damping_std=None,
+                     **meta) -> "DampingEstimate":
+        """The same fit with a quality flag, its reasons, standard deviations and more meta.
+
+        ``frequency_std`` and ``damping_std`` are given in the component order
+        of this estimate (ascending frequency).
+        """
+        import dataclasses
+
+        fs_ = self.frequency_std if frequency_std is None else frequency_std
+        zs_ = self.damping_std if damping_std is None else damping_std
+        return dataclasses.replace(self, quality=quality, reasons=tuple(reasons),
+                                   frequency_std=fs_, damping_std=zs_,
+                                   meta={**dict(self.meta), **meta})
 
     # ---------------------------------------------------------------- derived
     @property
@@ -136,7 +174,8 @@ class DampingEstimate:
         return DampingEstimate(self.frequency_hz[idx], self.damping_ratio[idx],
                                self.amplitude[:, idx], self.phase[:, idx], self.channels,
                                self.method, self.residual, self.fs, self.n_samples, self.t_start,
-                               self.meta)
+                               self.meta, self.quality, self.reasons, self.frequency_std[idx],
+                               self.damping_std[idx])
 
     def to_dataframe(self):
         """One row per component: frequency_hz, damping_ratio, and the amplitude,
@@ -151,15 +190,21 @@ class DampingEstimate:
                          "amplitude": self.amplitude[c, k] if self.amplitude.size else np.nan,
                          "phase": self.phase[c, k] if self.phase.size else np.nan,
                          "channel": self.channels[c] if self.channels else "",
-                         "method": self.method, "residual": self.residual})
+                         "method": self.method, "residual": self.residual,
+                         "frequency_std": self.frequency_std[k],
+                         "damping_std": self.damping_std[k], "quality": self.quality,
+                         "reasons": "; ".join(self.reasons)})
         return pd.DataFrame(rows, columns=["mode", "frequency_hz", "damping_ratio", "amplitude",
-                                           "phase", "channel", "method", "residual"])
+                                           "phase", "channel", "method", "residual",
+                                           "frequency_std", "damping_std", "quality",
+                                           "reasons"])
 
     def __repr__(self) -> str:
         parts = ", ".join(f"{f:.3f} Hz / {100 * z:.2f} %"
                           for f, z in zip(self.frequency_hz, self.damping_ratio))
         return (f"<DampingEstimate {self.method}: {self.n_components} component(s) [{parts}], "
-                f"residual {self.residual:.3g}, {len(self.channels)} channel(s)>")
+                f"residual {self.residual:.3g}, {len(self.channels)} channel(s), "
+                f"{self.quality}>")
 
 
 #: a second name used by some callers

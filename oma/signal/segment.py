@@ -37,7 +37,8 @@ class PassageSegments:
     approach, forced, free : Record
         Before ``t_entry``; from ``t_entry`` to ``t_exit`` (train on the span);
         from ``t_free`` to ``t_end`` (free decay).  ``approach`` is None when
-        the record starts with the train on the span.
+        the record starts with the train on the span, ``forced`` is None for a
+        pure free decay (``t_exit == t_entry``, e.g. an impact or release test).
     t_entry, t_exit : float
         First axle on / last axle off the span, s from the record's first sample
         (estimates when ``method='envelope'``).
@@ -45,7 +46,8 @@ class PassageSegments:
         Start and end of the free-decay segment, s (``t_free >= t_exit``).
     method : str
         'axles' (both times given), 'speed' (t_exit from speed, span and
-        train length) or 'envelope' (from the record).
+        train length), 't_exit' (only t_exit given), 'free_decay' (a decay
+        from the first sample) or 'envelope' (from the record).
     speed : float or None
         Train speed, m/s, when known.
     meta : mapping
@@ -112,7 +114,8 @@ def energy_envelope(record: Record, *, window: float = 0.25) -> np.ndarray:
 
 def _build(record, t_entry, t_exit, t_free, t_end, method, speed, meta):
     approach = record.select(time=(0.0, t_entry)) if t_entry * record.fs >= 1 else None
-    forced = record.select(time=(t_entry, t_exit))
+    forced = record.select(time=(t_entry, t_exit)) if (t_exit - t_entry) * record.fs >= 1 \
+        else None
     free = record.select(time=(t_free, t_end))
     return PassageSegments(record, approach, forced, free, float(t_entry), float(t_exit),
                            float(t_free), float(t_end), method, speed, meta)
@@ -156,7 +159,8 @@ def segment_passage(record: Record, *, t_entry: float | None = None, t_exit: flo
                     train_length: float | None = None, margin: float = 0.0,
                     t_end: float | None = None, min_free: float = 1.0,
                     window: float = 1.0, drop: float = 0.6, rise: float = 0.05,
-                    floor_factor: float = 2.0, max_wait: float | None = None) -> PassageSegments:
+                    floor_factor: float = 2.0, max_wait: float | None = None,
+                    free_decay: bool = False) -> PassageSegments:
     """Cut a passage record into approach, forced vibration and free decay.
 
     Parameters
@@ -165,7 +169,9 @@ def segment_passage(record: Record, *, t_entry: float | None = None, t_exit: flo
         The passage record (all channels).
     t_entry, t_exit : float, optional
         First axle on / last axle off the span, s from the record's first
-        sample (from axle detectors).
+        sample (from axle detectors).  ``t_exit`` alone is honoured as given
+        (the envelope then only places ``t_entry``, and ``t_entry = 0`` when
+        it finds no passage); ``t_exit = 0`` is a pure free decay.
     speed : float, optional
         Train speed, m/s.  With ``span`` and ``train_length`` (first to last
         axle, m) it gives ``t_exit = t_entry + (span + train_length) / speed``.
@@ -191,6 +197,10 @@ def segment_passage(record: Record, *, t_entry: float | None = None, t_exit: flo
         variants, 21 and 45 m/s) it fell 0.2 to 1.1 s after the true exit.  Give the
         axle times when they are known.
 
+    free_decay : bool
+        The record is a free decay from its first sample (an impact or a
+        release test): same as ``t_entry = t_exit = 0``.
+
     Returns
     -------
     PassageSegments
@@ -210,6 +220,34 @@ def segment_passage(record: Record, *, t_entry: float | None = None, t_exit: flo
     meta = {"margin": margin, "min_free": min_free}
     if speed is not None:
         speed = check_positive(speed, "speed", fix="the train speed in m/s")
+    if free_decay or (t_exit is not None and float(t_exit) == 0.0):
+        if t_entry not in (None, 0, 0.0):
+            raise ValueError(f"t_entry={t_entry:g} s with a pure free decay (free_decay=True or "
+                             "t_exit=0): the decay starts at the first sample; omit t_entry")
+        t_end = duration if t_end is None else min(float(t_end), duration)
+        t_free = check_nonnegative(margin, "margin")
+        if t_end - t_free < min_free:
+            raise ValueError(f"the free decay lasts {max(t_end - t_free, 0):.3f} s, less than "
+                             f"min_free={min_free:g} s; use a longer record (or lower min_free)")
+        return _build(record, 0.0, 0.0, t_free, t_end, "free_decay", speed, meta)
+    if t_exit is not None and t_entry is None and not (
+            speed is not None and (span is not None or train_length is not None)):
+        t_exit = check_nonnegative(t_exit, "t_exit")
+        if not t_exit < duration:
+            raise ValueError(f"t_exit={t_exit:g} s lies outside the record (0 to {duration:g} s)")
+        try:
+            a_entry, _, _, a_end, info = _auto_times(record, window, drop, rise, floor_factor,
+                                                     max_wait)
+            meta.update(info)
+        except ValueError as exc:
+            a_entry, a_end = 0.0, duration
+            meta["envelope"] = str(exc)
+        t_entry = a_entry if a_entry < t_exit else 0.0
+        t_free = t_exit + margin
+        if t_end is None:
+            t_end = a_end if a_end > t_free + min_free else duration
+        return _finish_segments(record, t_entry, t_exit, t_free, t_end, min_free, "t_exit",
+                                speed, meta)
     if t_exit is None and t_entry is not None and speed is not None and (
             span is not None or train_length is not None):
         if span is None or train_length is None:
@@ -240,11 +278,18 @@ def segment_passage(record: Record, *, t_entry: float | None = None, t_exit: flo
             t_end = a_end if a_end > t_free + min_free else duration
     else:
         t_free = float(t_exit) + margin
+    return _finish_segments(record, t_entry, t_exit, t_free, t_end, min_free, method, speed,
+                            meta)
+
+
+def _finish_segments(record, t_entry, t_exit, t_free, t_end, min_free, method, speed, meta):
+    duration = record.duration
     t_entry, t_exit = float(t_entry), float(t_exit)
     if not 0 <= t_entry < duration:
         raise ValueError(f"t_entry={t_entry:g} s lies outside the record (0 to {duration:g} s)")
     if t_exit <= t_entry:
-        raise ValueError(f"t_exit={t_exit:g} s must come after t_entry={t_entry:g} s")
+        raise ValueError(f"t_exit={t_exit:g} s must come after t_entry={t_entry:g} s (for a "
+                         "free decay from the first sample, give t_exit=0 or free_decay=True)")
     t_end = duration if t_end is None else min(float(t_end), duration)
     free = t_end - t_free
     if free < min_free:
