@@ -10,9 +10,15 @@ ballasted-deck limit.
 
 from __future__ import annotations
 
-import numpy as np
+import time
 
-__all__ = ["add_parser", "run", "parse_speeds"]
+from ._common import (add_json, add_out, add_plot, add_quiet_verbose, check_outputs, save_figure,
+                      say, scenario_inputs, write_json_output)
+
+__all__ = ["add_parser", "run", "parse_speeds", "MAX_SPEEDS"]
+
+#: most speeds one sweep runs (each is a full time integration)
+MAX_SPEEDS = 50_000
 
 
 def add_parser(subparsers):
@@ -25,20 +31,29 @@ def add_parser(subparsers):
     p.add_argument("--train", required=True, metavar="NAME",
                    help="a catalogue name (hslm_a1, alfa_pendular, ...) or a [trains.NAME] table")
     p.add_argument("--speeds", default="100:400:1", metavar="KMH",
-                   help="start:stop:step (inclusive) or a comma list, km/h (default 100:400:1)")
-    p.add_argument("--plot", default=None, metavar="PNG", help="figure file")
-    p.add_argument("--csv", default=None, metavar="FILE",
-                   help="table of speed (km/h) and max acceleration per point (m/s^2)")
+                   help="start:stop:step (inclusive) or a comma list, km/h")
+    p.add_argument("-o", "--out", "--csv", dest="out", default=None, metavar="FILE",
+                   help="table of speed (km/h) and max acceleration per point (m/s^2), CSV "
+                        "(default: none)")
+    add_json(p, help="the sweep as JSON: speeds, points, max acceleration and displacement "
+                     "('-' for standard output)")
+    add_plot(p, metavar="PNG", help="figure file (default: none)")
     p.add_argument("--modes", default=None, metavar="FILE",
                    help="ModalSet file (JSON/HDF5) instead of [bridge.beam]")
-    p.add_argument("--deck", default=None, help="deck the train runs on (default the first)")
+    p.add_argument("--deck", default=None, help="deck the train runs on (default: the first)")
     p.add_argument("--limit", type=float, default=3.5, metavar="M/S2",
                    help="deck acceleration limit drawn (3.5 ballasted, 5.0 direct fastening)")
+    add_quiet_verbose(p)
     return p
 
 
-def parse_speeds(text: str) -> np.ndarray:
-    """Speeds in km/h from ``'start:stop:step'`` (inclusive) or ``'v1,v2,...'``."""
+def parse_speeds(text: str):
+    """Speeds in km/h from ``'start:stop:step'`` (inclusive) or ``'v1,v2,...'``.
+
+    At most :data:`MAX_SPEEDS` speeds (each one is a full time integration).
+    """
+    import numpy as np
+
     t = str(text).strip()
     try:
         if ":" in t:
@@ -48,35 +63,85 @@ def parse_speeds(text: str) -> np.ndarray:
             if len(parts) != 3:
                 raise ValueError
             a, b, s = parts
-            if s <= 0 or b < a:
+            if not (s > 0 and b >= a) or not all(np.isfinite(parts)):
                 raise ValueError
+            n = int((b - a) / s + 1.5)
+            if n > MAX_SPEEDS:
+                raise OverflowError(n)
             out = np.arange(a, b + 0.5 * s, s)
         else:
             out = np.array([float(v) for v in t.split(",") if v.strip()])
+    except OverflowError as exc:
+        raise ValueError(f"--speeds={text!r} gives {exc.args[0]} speeds, more than the limit of "
+                         f"{MAX_SPEEDS}; use a coarser step (e.g. 1 km/h) or a narrower range "
+                         "around the resonance") from None
     except ValueError:
         raise ValueError(f"--speeds={text!r} must be start:stop:step with step > 0 and stop >= "
                          "start (km/h), e.g. 100:400:1, or a comma list") from None
-    if out.size == 0 or np.any(out <= 0):
-        raise ValueError(f"--speeds={text!r}: speeds must be > 0 km/h")
+    if out.size == 0 or np.any(~np.isfinite(out)) or np.any(out <= 0):
+        raise ValueError(f"--speeds={text!r}: speeds must be finite and > 0 km/h")
+    if out.size > MAX_SPEEDS:
+        raise ValueError(f"--speeds: {out.size} speeds, more than the limit of {MAX_SPEEDS}")
     return out
+
+
+def _sweep_with_progress(sweep, bridge, train, speeds_ms, *, points, track_y, quiet):
+    """:func:`oma.sim.sweep` in chunks of speeds, with a progress line per chunk."""
+    import dataclasses
+
+    import numpy as np
+
+    n = speeds_ms.size
+    n_chunks = 1 if n < 40 else min(20, n // 20)
+    if n_chunks == 1:
+        return sweep(bridge, train, speeds_ms, points=points, track_y=track_y)
+    # the slow speeds take the most time steps: chunks of equal work, not equal count
+    work = np.cumsum(1.0 / speeds_ms)
+    edges = np.searchsorted(work, np.linspace(0, work[-1], n_chunks + 1)[1:-1])
+    parts, start, t0, last = [], 0, time.perf_counter(), 0.0
+    for k, stop in enumerate([*edges.tolist(), n]):
+        if stop <= start:
+            continue
+        parts.append(sweep(bridge, train, speeds_ms[start:stop], points=points, track_y=track_y))
+        el = time.perf_counter() - t0
+        if not quiet and el - last >= 2.0 and stop < n:  # long sweeps only, every 2 s or more
+            last = el
+            done = work[stop - 1] / work[-1]
+            say(f"{stop}/{n} speeds ({100 * done:.0f} %), {el:.1f} s, about "
+                f"{el / done - el:.0f} s left")
+        start = stop
+    first = parts[0]
+    return dataclasses.replace(
+        first, speeds=np.concatenate([p.speeds for p in parts]),
+        max_acceleration=np.concatenate([p.max_acceleration for p in parts], axis=0),
+        max_displacement=np.concatenate([p.max_displacement for p in parts], axis=0))
 
 
 def run(args) -> int:
     from ..scenario import load_scenario
+
+    speeds = parse_speeds(args.speeds)
+    scenario = load_scenario(args.scenario)
+    # outputs before any work: never the scenario, its records or the modes file
+    check_outputs(args, inputs=[*scenario_inputs(scenario), args.modes])
+
+    import numpy as np
+
+    from .._output import atomic_path
     from ..sim import sweep
     from .simulate import bridge_from_scenario
 
-    scenario = load_scenario(args.scenario)
     bridge = bridge_from_scenario(scenario, args.modes)
     train = scenario.train(args.train)
     deck = scenario.bridge.deck(args.deck)
-    speeds = parse_speeds(args.speeds)
     points = [(f"{d.name} midspan", bridge.span / 2, d.y) for d in scenario.bridge.decks]
     for s in scenario.sensors:
         if s.direction in (None, "z") and np.isfinite(s.position[0]):
             y = s.position[1] if np.isfinite(s.position[1]) else scenario.bridge.deck(s.deck).y
             points.append((s.name, float(s.position[0]), float(y)))
-    res = sweep(bridge, train, speeds / 3.6, points=points, track_y=deck.y)
+    say(f"train {train.name!r}: {speeds.size} speeds, {bridge.n_modes} modes")
+    res = _sweep_with_progress(sweep, bridge, train, speeds / 3.6, points=points, track_y=deck.y,
+                               quiet=args.quiet)
     peak = res.peak_acceleration
     i = int(np.argmax(peak))
     over = speeds[peak > args.limit]
@@ -86,18 +151,22 @@ def run(args) -> int:
     if over.size:
         print(f"above the {args.limit:g} m/s^2 limit at {over.size} speed(s), "
               f"{over.min():g}-{over.max():g} km/h")
-    if args.csv:
+    if args.out:
         header = "speed_kmh," + ",".join(f'"{p}"' for p in res.points)
-        np.savetxt(args.csv, np.column_stack([speeds, res.max_acceleration]), delimiter=",",
-                   header=header, comments="", fmt="%.6g")
-        print(f"wrote {args.csv}")
+        with atomic_path(args.out) as tmp:
+            np.savetxt(tmp, np.column_stack([speeds, res.max_acceleration]), delimiter=",",
+                       header=header, comments="", fmt="%.6g")
+        print(f"wrote {args.out}")
+    if args.json:
+        write_json_output(args.json, {
+            "train": train.name, "deck": deck.name, "speeds_kmh": speeds,
+            "points": list(res.points), "positions": res.positions,
+            "max_acceleration": res.max_acceleration, "max_displacement": res.max_displacement,
+            "peak_acceleration": peak, "limit": args.limit, "dt": res.dt})
     if args.plot:
-        import matplotlib
-
-        matplotlib.use("Agg")
         from ..plot.sweep import plot_sweep
 
         fig, _ = plot_sweep(res, limit=args.limit)
-        fig.savefig(args.plot, dpi=120)
+        save_figure(fig, args.plot, dpi=120)
         print(f"wrote {args.plot}")
     return 0

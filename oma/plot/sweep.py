@@ -17,6 +17,7 @@ def plot_sweep(result, *, ax=None, frequencies=None, spacing=None, orders=(1, 2,
     ----------
     result : oma.sim.SweepResult
     ax : matplotlib Axes, optional
+        Default: a new :class:`matplotlib.figure.Figure` (not registered with pyplot).
     frequencies : sequence of float, optional
         Hz whose resonance speeds are marked (default: the bridge's first mode).
     spacing : float, optional
@@ -34,15 +35,18 @@ def plot_sweep(result, *, ax=None, frequencies=None, spacing=None, orders=(1, 2,
     -------
     (fig, ax)
     """
-    import matplotlib.pyplot as plt
-
     if speed_unit not in _UNITS:
         raise ValueError(f"speed_unit={speed_unit!r} must be 'km/h' or 'm/s'")
     if quantity not in ("acceleration", "displacement"):
         raise ValueError(f"quantity={quantity!r} must be 'acceleration' or 'displacement'")
     k = _UNITS[speed_unit]
     if ax is None:
-        fig, ax = plt.subplots(figsize=(8, 4.2), layout="constrained")
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(8, 4.2), layout="constrained")
+        FigureCanvasAgg(fig)
+        ax = fig.add_subplot()
     else:
         fig = ax.figure
     v = result.speeds * k
