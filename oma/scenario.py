@@ -23,6 +23,20 @@ Defaults where SCENARIO.md is silent
   ``span`` is then their sum (a ``span`` given as well must agree).
 - ``[bridge.beam]`` needs ``EI`` (N m^2), ``m`` (kg/m) and ``zeta``; ``max_frequency``
   (Hz) is optional.  Either ``[bridge.beam]`` or ``[ambient]`` must be given.
+- ``[bridge.continuous] spans = [...]`` (m) makes one girder continuous over the
+  intermediate supports (its modes live on the whole girder, sensors may sit on any
+  span); ``span`` is then their sum (a ``span`` given as well must agree) and
+  ``[[bridge.spans]]`` may not be given too.
+- ``[track]`` (optional) says how the rails hand each axle load to the deck:
+  ``kind = "ballasted"`` (default: EN 1991-2 6.3.6.2, 1/4 - 1/2 - 1/4 over three
+  sleepers ``sleeper_spacing`` apart, default 0.6 m; an optional ``ballast_depth`` (m)
+  adds the 4:1 spread through the ballast of 6.3.6.3), ``"slab"`` (rail on elastic
+  pads: a beam on an elastic foundation, ``rail_EI`` default 6.4e6 N m^2 and
+  ``foundation_modulus`` default 1e8 N/m^2, sampled at the rail supports every
+  ``sleeper_spacing``) or ``"none"`` (point loads).  ``rail_EI`` and
+  ``foundation_modulus`` belong to ``"slab"`` only.  :meth:`Scenario.passage_model`
+  spreads the loads so; :attr:`TrackSpec.description` says it in words.
+- Speeds above 150 m/s and accelerations beyond +-5 m/s^2 are refused (no train runs so).
 - Optional top-level ``title`` and ``description`` strings are kept.
 """
 
@@ -38,14 +52,24 @@ from typing import Mapping, NamedTuple
 import numpy as np
 
 from .core import Sensor, SensorLayout
+from .sim.limits import MAX_ACCELERATION, MAX_SPEED
 from .sim.speed import SpeedProfile
+from .sim.track import RAIL_EI_UIC60, LoadSpread, load_spread
 from .sim.trains import CATALOGUE_NAMES, catalogue
 from .sim.vehicles import Train, train_from_dict
 
-__all__ = ["load_scenario", "Scenario", "BridgeSpec", "Deck", "Passage"]
+__all__ = ["load_scenario", "Scenario", "BridgeSpec", "Deck", "Passage", "TrackSpec",
+           "TRACK_KINDS"]
 
-_TOP_KEYS = ("bridge", "sensors", "ambient", "passages", "trains", "title", "description")
-_BRIDGE_KEYS = ("span", "spans", "mass_per_length", "decks", "beam", "name")
+_TOP_KEYS = ("bridge", "sensors", "ambient", "passages", "trains", "track", "title",
+             "description")
+_BRIDGE_KEYS = ("span", "spans", "mass_per_length", "decks", "beam", "continuous", "name")
+_CONTINUOUS_KEYS = ("spans",)
+_TRACK_TABLE_KEYS = ("kind", "sleeper_spacing", "rail_EI", "foundation_modulus", "ballast_depth")
+#: the ``[track]`` kinds and the load spread each stands for
+TRACK_KINDS = {"ballasted": "sleepers", "slab": "boef", "none": "none"}
+#: default foundation modulus of the rail pads of a slab track, N/m^2
+SLAB_FOUNDATION_MODULUS = 1.0e8
 _BEAM_KEYS = ("EI", "m", "zeta", "max_frequency")
 _BEAM_REQUIRED = ("EI", "m", "zeta")
 _DECK_KEYS = ("name", "y")
@@ -55,6 +79,47 @@ _AMBIENT_KEYS = ("file",)
 _PASSAGE_KEYS = ("file", "speed", "t_entry", "direction", "track", "train", "acceleration")
 _PASSAGE_REQUIRED = ("file", "speed", "t_entry", "train")
 _TRACK_KEYS = ("deck", "y")
+
+
+@dataclass(frozen=True)
+class TrackSpec:
+    """The ``[track]`` table: how the rails hand each axle load to the deck.
+
+    Attributes
+    ----------
+    kind : {'ballasted', 'slab', 'none'}
+    sleeper_spacing : float
+        m (default 0.6); for 'slab' the spacing of the rail supports.
+    rail_EI : float or None
+        N m^2 ('slab'; default that of a UIC 60 rail, 6.4e6).
+    foundation_modulus : float or None
+        N/m^2 ('slab'; default 1e8).
+    ballast_depth : float
+        m ('ballasted'; 0: the 6.3.6.2 distribution over the sleepers only).
+    """
+
+    kind: str = "ballasted"
+    sleeper_spacing: float = 0.6
+    rail_EI: float | None = None
+    foundation_modulus: float | None = None
+    ballast_depth: float = 0.0
+
+    def load_spread(self) -> LoadSpread:
+        """The distribution of each axle load over the deck (:func:`oma.sim.load_spread`)."""
+        if self.kind == "slab":
+            return load_spread("boef", self.sleeper_spacing,
+                               rail_EI=self.rail_EI if self.rail_EI is not None else RAIL_EI_UIC60,
+                               foundation_modulus=(self.foundation_modulus
+                                                   if self.foundation_modulus is not None
+                                                   else SLAB_FOUNDATION_MODULUS))
+        if self.kind == "ballasted":
+            return load_spread("sleepers", self.sleeper_spacing, ballast_depth=self.ballast_depth)
+        return load_spread("none")
+
+    @property
+    def description(self) -> str:
+        """The distribution in plain words, with the track kind."""
+        return f"{self.kind} track: {self.load_spread().description}"
 
 
 class Deck(NamedTuple):
@@ -80,6 +145,9 @@ class BridgeSpec:
     beam : dict or None
         ``{'EI': N m^2, 'm': kg/m, 'zeta': -, 'max_frequency': Hz or None}``.
     span_names : tuple of str
+    continuous : bool
+        ``[bridge.continuous]``: one girder continuous over the intermediate supports
+        (False: one span, or a chain of simply supported ``[[bridge.spans]]``).
     """
 
     span: float
@@ -88,6 +156,7 @@ class BridgeSpec:
     decks: tuple
     beam: dict | None = None
     span_names: tuple = ()
+    continuous: bool = False
 
     def deck(self, name: str | None = None) -> Deck:
         """The deck named ``name`` (the first deck for None)."""
@@ -154,6 +223,8 @@ class Scenario:
     trains : dict
         Name -> Train for the explicit ``[trains.NAME]`` tables.
     title, description : str
+    track : TrackSpec
+        The ``[track]`` table (default ballasted, sleepers 0.6 m apart).
     """
 
     path: Path
@@ -165,6 +236,86 @@ class Scenario:
     title: str = ""
     description: str = ""
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
+    track: TrackSpec = field(default_factory=TrackSpec)
+
+    # ------------------------------------------------------------------ models
+    def bridge_model(self, modes=None, *, max_frequency: float | None = None):
+        """The bridge of this scenario as an :class:`oma.sim.BridgeModel`.
+
+        Parameters
+        ----------
+        modes : oma.ModalSet, optional
+            Identified modes (shapes at the scenario's sensors); without them the
+            analytical ``[bridge.beam]``.
+        max_frequency : float, optional
+            Hz; default ``[bridge.beam] max_frequency`` or the EN 1991-2 cut-off for a
+            beam, every mode of ``modes``.
+
+        Notes
+        -----
+        One span, a chain of simply supported ``[[bridge.spans]]``, or a girder
+        continuous over the supports of ``[bridge.continuous]`` (modes along the whole
+        girder, from the beam or interpolated from the identified shapes in the basis
+        of the continuous girder's modes).
+        """
+        from .sim.bridge import BridgeModel
+
+        spec = self.bridge
+        decks = tuple((d.name, d.y) for d in spec.decks)
+        spans = tuple(spec.spans) if len(spec.spans) > 1 else None
+        cont = spec.continuous and spans is not None
+        if modes is None:
+            beam = spec.beam
+            if beam is None:
+                raise self._err("bridge", "no identified modes given and no [bridge.beam] table; "
+                                          "add [bridge.beam] (EI, m, zeta) or an [ambient] record")
+            try:
+                return BridgeModel.from_beam(spec.span, beam["EI"], beam["m"], beam.get("zeta", 0.0),
+                                             max_frequency=beam.get("max_frequency") or max_frequency,
+                                             decks=decks, spans=spans, continuous=cont)
+            except ValueError as exc:
+                raise self._err("bridge.beam", str(exc)) from None
+        try:
+            return BridgeModel.from_modal_set(modes, spec.span, mass_per_length=spec.mass_per_length,
+                                              max_frequency=max_frequency, decks=decks, spans=spans,
+                                              continuous=cont)
+        except ValueError as exc:
+            raise self._err("bridge", str(exc)) from None
+
+    def passage_model(self, i: int, bridge, *, vehicle_model: str = "moving_force",
+                      load_spread="track"):
+        """The :class:`oma.sim.PassageModel` of passage ``i`` (1-based) on ``bridge``.
+
+        Parameters
+        ----------
+        i : int
+        bridge : oma.sim.BridgeModel
+            E.g. :meth:`bridge_model`.
+        vehicle_model : {'moving_force', 'full'}
+            The baseline keeps the static axle loads ('moving_force').
+        load_spread : 'track', None or a LoadSpread
+            Default: the ``[track]`` table's distribution (EN 1991-2 over the sleepers
+            when the file has none); None for point loads.
+
+        Returns
+        -------
+        PassageModel
+            Its :attr:`~oma.sim.PassageModel.description` and ``meta['load_distribution']``
+            say how the loads were spread.
+        """
+        from .sim.model import PassageModel
+
+        p = self.passage(i)
+        train = self.train(p.train_name)
+        speed = p.speed if not p.acceleration else p.speed_profile()
+        spread = self.track.load_spread() if (isinstance(load_spread, str)
+                                              and load_spread == "track") else load_spread
+        model = PassageModel(bridge, train, speed, direction=p.direction, t_entry=p.t_entry,
+                             track_y=p.track_y, vehicle_model=vehicle_model, load_spread=spread,
+                             meta={"passage": p.index, "file": str(p.file),
+                                   "scenario": str(self.path)})
+        model.meta["load_distribution"] = model.load_distribution
+        return model
 
     # ------------------------------------------------------------------ lookup
     @property
@@ -350,8 +501,27 @@ def _parse_bridge(c: _Ctx, b) -> BridgeSpec:
                                        f"lengths {sum(spans)} m; give one of them")
         if not spans:
             spans, names = [span], ["span1"]
-    elif not spans:
-        raise c.err("bridge", "missing key 'span' (m), or [[bridge.spans]] tables with 'length'")
+    elif not spans and "continuous" not in b:
+        raise c.err("bridge", "missing key 'span' (m), or [[bridge.spans]] tables with 'length', "
+                              "or [bridge.continuous] spans = [...]")
+    continuous = False
+    if "continuous" in b:
+        t = b["continuous"]
+        c.keys(t, _CONTINUOUS_KEYS, "bridge.continuous", required=("spans",))
+        if "spans" in b:
+            raise c.err("bridge.continuous", "give either [[bridge.spans]] (simply supported spans) "
+                                             "or [bridge.continuous] spans (one continuous girder), "
+                                             "not both")
+        lst = t["spans"]
+        if not isinstance(lst, list) or len(lst) < 2:
+            raise c.err("bridge.continuous.spans", f"{lst!r} must be an array of at least two span "
+                                                   "lengths (m), e.g. [15.0, 18.0, 15.0]")
+        cspans = [c.num(v, f"bridge.continuous.spans[{i}]", unit="m", positive=True)
+                  for i, v in enumerate(lst, 1)]
+        if "span" in b and abs(b["span"] - sum(cspans)) > 1e-6 * sum(cspans):
+            raise c.err("bridge.span", f"span={b['span']} m disagrees with the sum of "
+                                       f"[bridge.continuous] spans {sum(cspans):g} m; give one of them")
+        spans, names, continuous = cspans, [f"span{i}" for i in range(1, len(cspans) + 1)], True
     span = float(sum(spans))
     mpl = None
     if "mass_per_length" in b:
@@ -385,7 +555,53 @@ def _parse_bridge(c: _Ctx, b) -> BridgeSpec:
         if "max_frequency" in t:
             beam["max_frequency"] = c.num(t["max_frequency"], "bridge.beam.max_frequency", unit="Hz",
                                           positive=True)
-    return BridgeSpec(span, tuple(spans), mpl, tuple(decks), beam, tuple(names))
+            from .sim.limits import MAX_FREQUENCY
+
+            if beam["max_frequency"] > MAX_FREQUENCY:
+                raise c.err("bridge.beam.max_frequency",
+                            f"{beam['max_frequency']:g} Hz is above the limit of {MAX_FREQUENCY:g} Hz "
+                            "of a train-bridge model (EN 1991-2 keeps max(30 Hz, 1.5 f1, f3)); give a "
+                            "lower max_frequency or leave it out")
+    return BridgeSpec(span, tuple(spans), mpl, tuple(decks), beam, tuple(names), continuous)
+
+
+def _parse_track(c: _Ctx, t) -> TrackSpec:
+    if t is None:
+        return TrackSpec()
+    c.keys(t, _TRACK_TABLE_KEYS, "track")
+    kind = t.get("kind", "ballasted")
+    if kind not in TRACK_KINDS:
+        raise c.err("track.kind", f"{kind!r} must be one of {', '.join(map(repr, TRACK_KINDS))} "
+                                  "(ballasted: EN 1991-2 over the sleepers; slab: rail on elastic "
+                                  "pads; none: point loads)")
+    spacing = 0.6
+    if "sleeper_spacing" in t:
+        spacing = c.num(t["sleeper_spacing"], "track.sleeper_spacing", unit="m", positive=True)
+        if spacing > 2.0:
+            raise c.err("track.sleeper_spacing", f"{spacing:g} m is implausible: sleepers lie "
+                                                 "0.5-0.75 m apart (limit 2 m); give it in m")
+    out = {}
+    for key, unit in (("rail_EI", "N m^2"), ("foundation_modulus", "N/m^2")):
+        if key in t:
+            if kind != "slab":
+                raise c.err(f"track.{key}", f"{key} belongs to kind = \"slab\" (a rail on elastic "
+                                            f"pads); kind = {kind!r} does not use it: remove it or "
+                                            "set kind = \"slab\"")
+            out[key] = c.num(t[key], f"track.{key}", unit=unit, positive=True)
+    depth = 0.0
+    if "ballast_depth" in t:
+        if kind != "ballasted":
+            raise c.err("track.ballast_depth", f"ballast_depth belongs to kind = \"ballasted\"; "
+                                               f"kind = {kind!r} has no ballast: remove it")
+        depth = c.num(t["ballast_depth"], "track.ballast_depth", unit="m", nonneg=True)
+        if depth > 2.0:
+            raise c.err("track.ballast_depth", f"{depth:g} m is implausible (limit 2 m); give it in m")
+    spec = TrackSpec(kind, spacing, out.get("rail_EI"), out.get("foundation_modulus"), depth)
+    try:
+        spec.load_spread()
+    except ValueError as exc:
+        raise c.err("track", str(exc)) from None
+    return spec
 
 
 def _parse_sensors(c: _Ctx, lst, bridge: BridgeSpec) -> SensorLayout:
@@ -404,8 +620,12 @@ def _parse_sensors(c: _Ctx, lst, bridge: BridgeSpec) -> SensorLayout:
         seen.add(name)
         x = c.num(s["x"], f"{w}.x", unit="m")
         if not 0.0 <= x <= bridge.span:
-            raise c.err(f"{w}.x", f"x={x} m lies outside the span [0, {bridge.span}] m; x runs from "
-                                  f"the entry abutment")
+            if len(bridge.spans) == 1:
+                raise c.err(f"{w}.x", f"x={x} m lies outside the span [0, {bridge.span}] m; x runs "
+                                      f"from the entry abutment")
+            raise c.err(f"{w}.x", f"sensor {name!r} at x={x} m lies off every span: the "
+                                  f"{len(bridge.spans)} spans cover [0, {bridge.span:g}] m; x runs "
+                                  f"from the entry abutment")
         deck_name = s.get("deck")
         try:
             deck = bridge.deck(None if deck_name is None else c.text(deck_name, f"{w}.deck"))
@@ -448,6 +668,10 @@ def _parse_passages(c: _Ctx, lst, bridge: BridgeSpec) -> tuple:
         c.keys(p, _PASSAGE_KEYS, w, required=_PASSAGE_REQUIRED)
         f = c.file(p["file"], f"{w}.file")
         speed = c.num(p["speed"], f"{w}.speed", unit="m/s", positive=True)
+        if speed > MAX_SPEED:
+            raise c.err(f"{w}.speed", f"{speed:g} m/s is above the limit of {MAX_SPEED:g} m/s "
+                                      f"({3.6 * MAX_SPEED:.0f} km/h): no train runs that fast; give "
+                                      "the speed in m/s (km/h / 3.6)")
         t_entry = c.num(p["t_entry"], f"{w}.t_entry", unit="s")
         if t_entry < 0:
             raise c.err(f"{w}.t_entry", f"t_entry={t_entry} s lies outside its record (before the "
@@ -472,6 +696,10 @@ def _parse_passages(c: _Ctx, lst, bridge: BridgeSpec) -> tuple:
             y = deck.y
         train = c.text(p["train"], f"{w}.train")
         acc = c.num(p.get("acceleration", 0.0), f"{w}.acceleration", unit="m/s^2")
+        if abs(acc) > MAX_ACCELERATION:
+            raise c.err(f"{w}.acceleration", f"{acc:g} m/s^2 is beyond the limit of "
+                                             f"+-{MAX_ACCELERATION:g} m/s^2 (trains brake at about "
+                                             "1-2.5 m/s^2); give it in m/s^2")
         out.append(Passage(i, f, speed, t_entry, direction, deck.name, y, train, acc))
     return tuple(out)
 
@@ -534,8 +762,9 @@ def load_scenario(path, *, check_records: bool = False) -> Scenario:
                                "analytical [bridge.beam] (EI, m, zeta)")
     trains = _parse_trains(c, doc.get("trains"))
     passages = _parse_passages(c, doc.get("passages"), bridge)
+    track = _parse_track(c, doc.get("track"))
     scen = Scenario(p, bridge, sensors, ambient, passages, trains,
-                    str(doc.get("title", "")), str(doc.get("description", "")))
+                    str(doc.get("title", "")), str(doc.get("description", "")), track=track)
     for ps in passages:
         if ps.train_name not in trains and ps.train_name.lower().replace("-", "_") not in CATALOGUE_NAMES:
             raise c.err(f"passages[{ps.index}].train",

@@ -288,10 +288,10 @@ def test_record_too_short_for_train(tmp_path):
 
 @needs_io
 def test_braking_train_that_stops_on_the_span(tmp_path):
-    f = _setup(tmp_path, _edit(FULL, "t_entry = 0.5", "t_entry = 0.5\nacceleration = -20.0"))
+    f = _setup(tmp_path, _edit(FULL, "t_entry = 0.5", "t_entry = 0.5\nacceleration = -4.0"))
     s = load_scenario(f)
-    assert s.passage(2).speed_profile().stop_distance == pytest.approx(10.0)
-    with pytest.raises(ValueError, match=r"passages\[2\]\.acceleration: .*stops after 10.0 m"):
+    assert s.passage(2).speed_profile().stop_distance == pytest.approx(50.0)
+    with pytest.raises(ValueError, match=r"passages\[2\]\.acceleration: .*stops after 50.0 m"):
         s.read_passage(2)
 
 

@@ -26,6 +26,7 @@ from .speed import SpeedProfile
 from .track import (HangingSleepers, TrackProfile, dip, irregularity_profile, irregularity_psd,
                     load_spread, read_profile)
 from .trains import CATALOGUE_NAMES, catalogue
+from . import effects  # noqa: F401  (registers the effects with PassageModel.with_effect)
 from .vehicles import (AxleDoubleOscillator, AxleSingleOscillator, MovingForce, MovingMass,
                        PitchPlaneCar, Train, train_from_dict, vehicle_from_dict)
 

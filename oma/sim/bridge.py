@@ -25,8 +25,9 @@ from typing import Sequence
 import numpy as np
 
 from .._validation import check_nonnegative, check_positive
+from .limits import MAX_FREQUENCY, MAX_MODES
 
-__all__ = ["BridgeModel", "en1991_cutoff"]
+__all__ = ["BridgeModel", "en1991_cutoff", "continuous_beam_modes"]
 
 #: x points per unit length of the grid used to find the shape maxima
 _GRID = 2001
@@ -44,6 +45,86 @@ def en1991_cutoff(frequency_hz) -> float:
     f1 = f[0] if f.size else 0.0
     f3 = f[2] if f.size > 2 else 0.0
     return float(max(30.0, 1.5 * f1, f3))
+
+
+def _check_max_frequency(value) -> float:
+    f = check_positive(value, "max_frequency", fix="give the highest mode to keep in Hz")
+    if f > MAX_FREQUENCY:
+        raise ValueError(f"max_frequency={f:g} Hz is above the limit of {MAX_FREQUENCY:g} Hz: a "
+                         "train-bridge model needs the modes up to max(30 Hz, 1.5 f1, f3) "
+                         "(EN 1991-2); give a lower max_frequency")
+    return f
+
+
+def continuous_beam_modes(spans, n_modes: int, *, n_ritz: int | None = None, tol: float = 1e-4):
+    """Modes of a uniform Euler-Bernoulli girder continuous over intermediate supports.
+
+    The girder of total length ``L = sum(spans)`` is simply supported at both ends
+    and on rigid point supports between the spans.  Its modes are found by the
+    Rayleigh-Ritz method in the sine basis ``sin(k pi x / L)`` (the modes of the
+    simply supported girder of length L) with the intermediate supports as
+    constraints ``w(x_s) = 0`` (the null space of the constraint matrix), which
+    converges from above as ``n_ritz^-3``: with the default ``n_ritz`` the
+    frequencies are within 1e-5 of the exact transcendental solution.
+
+    Parameters
+    ----------
+    spans : sequence of float
+        Span lengths, m, from the entry abutment.
+    n_modes : int
+        Number of modes (the lowest).
+    n_ritz : int, optional
+        Sine terms of the Ritz basis (default ``max(300, 12 n_modes)``).
+    tol : float, optional
+        The returned series is cut where every mode's remaining coefficients sum to
+        less than ``tol`` times its maximum (a bound on the error of the shape; the
+        default 1e-4 leaves the shapes within 1e-4 of zero at the supports).
+
+    Returns
+    -------
+    lam : ndarray, shape (n_modes,)
+        ``omega_j^2 m / EI`` (1/m^4): ``f_j = sqrt(lam_j EI / m) / (2 pi)``.
+    coefficients : ndarray, shape (n_modes, n_terms)
+        Sine coefficients over the whole girder, each shape normalised to
+        ``max |phi| = 1`` with its largest value positive; the modal mass of a
+        unit-max shape is ``m L / 2 sum_k a_k^2``.
+
+    Notes
+    -----
+    Two equal spans: the first mode is the simply supported span's (antisymmetric,
+    ``f1``), the second the clamped-pinned span's, ``(3.9266 / pi)^2 f1 = 1.5622 f1``.
+    """
+    spans = tuple(check_positive(v, f"spans[{i}]") for i, v in enumerate(spans))
+    n = int(n_modes)
+    if not 1 <= n <= MAX_MODES:
+        raise ValueError(f"n_modes={n_modes!r} must be 1..{MAX_MODES}")
+    L = float(sum(spans))
+    xs = np.cumsum(spans)[:-1]
+    K = int(n_ritz) if n_ritz is not None else int(min(2000, max(300, 12 * n)))
+    if K < n + xs.size:
+        raise ValueError(f"n_ritz={n_ritz!r} must exceed n_modes + the intermediate supports")
+    k = np.arange(1, K + 1)
+    d = (k * np.pi / L) ** 4
+    if xs.size == 0:
+        lam, A = d[:n].copy(), np.eye(K)[:n]
+    else:
+        C = np.sin(np.multiply.outer(xs, k * np.pi / L))
+        Vt = np.linalg.svd(C, full_matrices=True)[2]
+        N = Vt[xs.size:].T
+        w, B = np.linalg.eigh((N.T * d) @ N)
+        lam, A = w[:n], (N @ B[:, :n]).T
+    # cut the series where the tail is negligible for every mode
+    absA = np.abs(A)
+    tail = np.cumsum(absA[:, ::-1], axis=1)[:, ::-1]  # tail[:, i] = sum_{k >= i} |a_k|
+    ok = np.all(tail <= tol * absA.max(axis=1, keepdims=True), axis=0)
+    K_keep = int(np.argmax(ok)) if ok.any() else K
+    A = A[:, :max(K_keep, n + xs.size, 1)]
+    # unit max, largest value positive
+    x = np.linspace(0.0, L, 8 * _GRID + 1)
+    phi = _mm(np.sin(np.multiply.outer(x, np.arange(1, A.shape[1] + 1) * np.pi / L)), A.T)
+    i = np.argmax(np.abs(phi), axis=0)
+    top = phi[i, np.arange(n)]
+    return lam, A / top[:, None]
 
 
 def _as_modes(value, n: int, name: str) -> np.ndarray:
@@ -88,6 +169,11 @@ class BridgeModel:
         x (from the span's entry support).
     span_index : array_like of int, shape (n_modes,), optional
         The span of each mode (required with several spans).
+    continuous : bool, optional
+        The girder is continuous over the intermediate supports between ``spans``:
+        every mode lives on the whole girder, its sine series in x over the total
+        length ``span`` (``span_index`` is 0 for every mode).  Default False (a chain
+        of simply supported spans).
 
     Attributes
     ----------
@@ -110,6 +196,7 @@ class BridgeModel:
     meta: dict = field(default_factory=dict)
     spans: tuple | None = None
     span_index: np.ndarray | None = None
+    continuous: bool = False
 
     def __post_init__(self):
         span = check_positive(self.span, "span", fix="give the span length in m")
@@ -152,7 +239,13 @@ class BridgeModel:
             spans = tuple(check_positive(v, f"spans[{i}]") for i, v in enumerate(self.spans))
             if not spans or abs(sum(spans) - span) > 1e-9 * span:
                 raise ValueError(f"spans={list(spans)} must sum to span={span:g} m")
-        if self.span_index is None:
+        continuous = bool(self.continuous)
+        if continuous:
+            if self.span_index is not None and np.any(np.asarray(self.span_index) != 0):
+                raise ValueError("a continuous girder's modes live on the whole girder: span_index "
+                                 "must be 0 for every mode (or None)")
+            si = np.zeros(n, dtype=np.int64)
+        elif self.span_index is None:
             if len(spans) > 1:
                 raise ValueError(f"{len(spans)} spans: give span_index, the span of each mode")
             si = np.zeros(n, dtype=np.int64)
@@ -177,6 +270,10 @@ class BridgeModel:
         s(self, "meta", dict(self.meta or {}))
         s(self, "spans", spans)
         s(self, "span_index", si)
+        s(self, "continuous", continuous)
+        if n > MAX_MODES:
+            raise ValueError(f"{n} modes is above the limit of {MAX_MODES} modes of one bridge "
+                             "model; keep fewer modes (max_frequency or n_modes)")
 
     # ----------------------------------------------------------------- basics
     @property
@@ -184,8 +281,17 @@ class BridgeModel:
         """x of the entry support of each span, m."""
         return np.concatenate([[0.0], np.cumsum(self.spans)[:-1]])
 
+    @property
+    def support_x(self) -> np.ndarray:
+        """x of every support (the abutments and the intermediate supports), m."""
+        return np.concatenate([[0.0], np.cumsum(self.spans)])
+
     def _groups(self):
-        """(span index, x0, length, modes) for every span that carries modes."""
+        """(span index, x0, length, modes) for every span that carries modes (one group over
+        the whole girder when it is continuous)."""
+        if self.continuous:
+            yield 0, 0.0, float(self.span), np.arange(self.n_modes)
+            return
         x0s = self.span_starts
         for i, Ls in enumerate(self.spans):
             modes = np.flatnonzero(self.span_index == i)
@@ -302,8 +408,9 @@ class BridgeModel:
     @classmethod
     def from_beam(cls, span: float, EI: float, m: float, zeta: float | Sequence[float] = 0.0, *,
                   max_frequency: float | None = None, n_modes: int | None = None,
-                  decks=(("A", 0.0),), spans=None) -> "BridgeModel":
-        """Analytical simply supported Euler-Bernoulli beam.
+                  decks=(("A", 0.0),), spans=None, continuous: bool = False) -> "BridgeModel":
+        """Analytical simply supported Euler-Bernoulli beam (or a chain of them, or a girder
+        continuous over intermediate supports).
 
         Parameters
         ----------
@@ -323,6 +430,10 @@ class BridgeModel:
         spans : sequence of float, optional
             A chain of simply supported spans (lengths in m, summing to ``span``) of the
             same section; the modes of every span are kept by the same rule.
+        continuous : bool, optional
+            With ``spans``: one girder of that section continuous over the intermediate
+            supports (see :func:`continuous_beam_modes`); the modes are kept by the same
+            rule over the whole girder.
 
         Notes
         -----
@@ -332,6 +443,9 @@ class BridgeModel:
         L = check_positive(span, "span")
         EI = check_positive(EI, "EI", fix="give the bending stiffness in N m^2")
         m = check_positive(m, "m", fix="give the mass per length in kg/m")
+        if continuous and spans is not None and len(spans) > 1:
+            return cls._beam_continuous(L, EI, m, zeta, max_frequency, n_modes, decks,
+                                        tuple(spans))
         if spans is not None and len(spans) > 1:
             return cls._beam_chain(L, EI, m, zeta, max_frequency, n_modes, decks, tuple(spans))
         f1 = math.pi / (2 * L * L) * math.sqrt(EI / m)
@@ -341,8 +455,12 @@ class BridgeModel:
                 raise ValueError(f"n_modes={n_modes!r} must be >= 1")
         else:
             fmax = (en1991_cutoff([f1, 4 * f1, 9 * f1]) if max_frequency is None
-                    else check_positive(max_frequency, "max_frequency"))
+                    else _check_max_frequency(max_frequency))
             n = max(1, int(math.floor(math.sqrt(fmax / f1) + 1e-9)))
+            if n > MAX_MODES:
+                raise ValueError(f"max_frequency={fmax:g} Hz keeps {n} modes of this beam "
+                                 f"(f1 = {f1:.3g} Hz), above the limit of {MAX_MODES}; give a "
+                                 "lower max_frequency")
         j = np.arange(1, n + 1)
         zeta_arr = np.asarray(zeta, float)
         if zeta_arr.ndim and zeta_arr.size != n:
@@ -369,8 +487,7 @@ class BridgeModel:
         if n_modes is not None:
             keep = np.arange(int(n_modes))
         else:
-            fmax = en1991_cutoff(f) if max_frequency is None else check_positive(max_frequency,
-                                                                                 "max_frequency")
+            fmax = en1991_cutoff(f) if max_frequency is None else _check_max_frequency(max_frequency)
             keep = np.flatnonzero(f <= fmax * (1 + 1e-12))
             if keep.size == 0:
                 keep = np.arange(1)
@@ -388,9 +505,51 @@ class BridgeModel:
                    meta={"source": "beam", "EI": EI, "m": m})
 
     @classmethod
+    def _beam_continuous(cls, L, EI, m, zeta, max_frequency, n_modes, decks, spans):
+        spans = tuple(check_positive(v, f"spans[{i}]") for i, v in enumerate(spans))
+        if abs(sum(spans) - L) > 1e-9 * L:
+            raise ValueError(f"spans={list(spans)} must sum to span={L:g} m")
+        c = math.sqrt(EI / m) / (2 * math.pi)
+        if n_modes is not None:
+            n = int(n_modes)
+            if not 1 <= n <= MAX_MODES:
+                raise ValueError(f"n_modes={n_modes!r} must be 1..{MAX_MODES}")
+            lam, A = continuous_beam_modes(spans, n)
+            f = c * np.sqrt(lam)
+        else:
+            # enough modes to reach the cut-off: each group of len(spans) modes lies below
+            # the next simply supported frequency of the shortest span
+            f_short = c * (math.pi / min(spans)) ** 2
+            fmax = None if max_frequency is None else _check_max_frequency(max_frequency)
+            top = fmax if fmax is not None else max(30.0, 9 * f_short)
+            groups = int(math.floor(math.sqrt(top / f_short))) + 1
+            n_try = len(spans) * (groups + 1)
+            if n_try > MAX_MODES:
+                raise ValueError(f"max_frequency={top:g} Hz keeps about {n_try} modes of this girder, "
+                                 f"above the limit of {MAX_MODES}; give a lower max_frequency")
+            lam, A = continuous_beam_modes(spans, n_try)
+            f = c * np.sqrt(lam)
+            if fmax is None:
+                fmax = en1991_cutoff(f)
+            keep = np.flatnonzero(f <= fmax * (1 + 1e-12))
+            if keep.size == 0:
+                keep = np.arange(1)
+            lam, A = continuous_beam_modes(spans, keep.size)  # the series the kept modes need
+            f = c * np.sqrt(lam)
+        n = f.size
+        zeta_arr = np.asarray(zeta, float)
+        if zeta_arr.ndim and zeta_arr.size != n:
+            raise ValueError(f"zeta has {zeta_arr.size} values for {n} modes kept")
+        mm = m * L / 2 * np.sum(A ** 2, axis=1)
+        return cls(L, f, np.broadcast_to(zeta_arr, (n,)), mm, A, np.tile([1.0, 0.0], (n, 1)),
+                   decks=decks, mass_per_length=m, spans=spans, continuous=True,
+                   meta={"source": "beam", "EI": EI, "m": m, "continuous": True})
+
+    @classmethod
     def from_modal_set(cls, modal_set, span: float, *, mass_per_length: float | None = None,
                        modal_mass=None, max_frequency: float | None = None, decks=None,
-                       width=None, n_terms: int | None = None, spans=None) -> "BridgeModel":
+                       width=None, n_terms: int | None = None, spans=None,
+                       continuous: bool = False) -> "BridgeModel":
         """Modes identified from measurements, interpolated along the track by a sine series.
 
         Parameters
@@ -424,7 +583,14 @@ class BridgeModel:
             A chain of simply supported spans (lengths, m, summing to ``span``): each
             mode is put on the span whose sensors carry most of its shape and fitted
             there (warning when more than 10 % of it lies on other spans: a
-            continuous bridge, which this model does not represent).
+            continuous bridge: give ``continuous=True``).
+        continuous : bool, optional
+            With ``spans``: the girder is continuous over the intermediate supports.
+            Each identified shape is interpolated along the whole girder in the basis of
+            the modes of a uniform continuous girder on these supports
+            (:func:`continuous_beam_modes`, minimum-curvature fit as for the sine
+            series), so sensors may sit on any span; ``n_terms`` is then the number of
+            basis modes.
 
         Warns
         -----
@@ -481,16 +647,26 @@ class BridgeModel:
         if abs(sum(spans) - L) > 1e-9 * L:
             raise ValueError(f"spans={list(spans)} must sum to span={L:g} m")
         starts = np.concatenate([[0.0], np.cumsum(spans)[:-1]])
-        sensor_span = np.clip(np.searchsorted(starts, x, side="right") - 1, 0, len(spans) - 1)
-        G = np.zeros((x.size, K))
-        for i, (x0, Ls) in enumerate(zip(starts, spans)):
-            on = sensor_span == i
-            G[on] = np.sin(np.multiply.outer(x[on] - x0, np.arange(1, K + 1) * np.pi / Ls))
+        continuous = bool(continuous) and len(spans) > 1
+        if continuous:
+            # basis: the modes of the uniform continuous girder (sine coefficients T)
+            lam_b, T = continuous_beam_modes(spans, K)
+            pen_b = lam_b / lam_b[0]                      # like k^4 of the sine series
+            sensor_span = np.zeros(x.size, dtype=np.int64)
+            G = _mm(np.sin(np.multiply.outer(x, np.arange(1, T.shape[1] + 1) * np.pi / L)), T.T)
+            fit_spans = (L,)
+        else:
+            T, pen_b, fit_spans = None, np.arange(1, K + 1, dtype=float) ** 4, spans
+            sensor_span = np.clip(np.searchsorted(starts, x, side="right") - 1, 0, len(spans) - 1)
+            G = np.zeros((x.size, K))
+            for i, (x0, Ls) in enumerate(zip(starts, spans)):
+                on = sensor_span == i
+                G[on] = np.sin(np.multiply.outer(x[on] - x0, np.arange(1, K + 1) * np.pi / Ls))
         if not np.any(np.abs(G) > 1e-9):
             raise ValueError("every vertical sensor sits on a support (x = 0 or x = span) where all "
                              "shapes vanish: the mode shapes cannot be interpolated; add sensors "
                              "on the span")
-        coeffs = np.zeros((n_modes, K))
+        coeffs = np.zeros((n_modes, K if T is None else T.shape[1]))
         trans = np.zeros((n_modes, 2))
         chans = [c for c, u in zip(ms.channels, use) if u]
         shapes = np.asarray(ms.shapes)[use][:, keep]
@@ -498,7 +674,7 @@ class BridgeModel:
         mode_span = np.zeros(n_modes, dtype=np.int64)
         for jj in range(n_modes):
             v_all = _real_shape(shapes[:, jj])
-            if len(spans) > 1:
+            if len(fit_spans) > 1:
                 energy = np.array([np.sum(v_all[sensor_span == i] ** 2) for i in range(len(spans))])
                 si = int(np.argmax(energy))
                 if energy.sum() > 0 and 1 - energy[si] / energy.sum() > 0.1:
@@ -514,14 +690,14 @@ class BridgeModel:
             v, Gs, ys = v_all[on], G[on], y[on]
             if twod:
                 basis = np.hstack([Gs, Gs * ys[:, None]])
-                pen = np.concatenate([np.arange(1, K + 1) ** 2] * 2).astype(float)
+                pen = np.concatenate([np.sqrt(pen_b)] * 2)
             else:
-                basis, pen = Gs, np.arange(1, K + 1, dtype=float) ** 2
+                basis, pen = Gs, np.sqrt(pen_b)
             if not np.any(np.abs(basis) > 1e-9):
                 raise ValueError(f"mode {int(keep[jj]) + 1}: no sensor inside span {si + 1}; add "
                                  "sensors on every span")
             sol = _ridge(basis, v, pen)
-            L_fit = spans[si]
+            L_fit = fit_spans[si]
             if twod:
                 c, d = sol[:K], sol[K:]
                 # best rank-one (separable) approximation [c; d] = u s w^T
@@ -529,6 +705,8 @@ class BridgeModel:
                 a_j, b_j = S[0] * Vt[0], U[:, 0]
             else:
                 a_j, b_j = sol, np.array([1.0, 0.0])
+            if T is not None:
+                a_j = a_j @ T
             mx = _shape_max(a_j[None, :], b_j[None, :], L_fit, width)[0]
             if not np.isfinite(mx) or mx < 1e-12 * max(1.0, float(np.max(np.abs(v)))):
                 raise ValueError(f"mode {int(keep[jj]) + 1} ({ms.frequency_hz[keep[jj]]:.3f} Hz) cannot "
@@ -546,7 +724,7 @@ class BridgeModel:
             mm = _as_modes(modal_mass, n_modes, "modal_mass")
         elif mass_per_length is not None:
             mpl = check_positive(mass_per_length, "mass_per_length")
-            mm = _mass_rule(coeffs, trans, 1.0, width, mpl) * np.asarray(spans)[mode_span]
+            mm = _mass_rule(coeffs, trans, 1.0, width, mpl) * np.asarray(fit_spans)[mode_span]
         elif getattr(ms, "modal_mass", None) is not None:
             mm = np.asarray(ms.modal_mass, float)[keep] / scale_old ** 2
         else:
@@ -554,8 +732,9 @@ class BridgeModel:
                              "in the scenario) or modal_mass (kg per mode, for unit-max shapes)")
         return cls(L, f, zeta, mm, coeffs, trans, decks=decks, width=width,
                    mass_per_length=mass_per_length, spans=spans, span_index=mode_span,
+                   continuous=continuous,
                    meta={"source": "modal_set", "method": getattr(ms, "method", ""),
-                         "channels": chans, "n_terms": K})
+                         "channels": chans, "n_terms": K, "continuous": continuous})
 
     # ---------------------------------------------------------------- changes
     def with_frequencies(self, scale_or_values) -> "BridgeModel":
@@ -581,7 +760,8 @@ class BridgeModel:
         """A copy with some per-mode arrays replaced (``frequency_hz``, ``damping_ratio``,
         ``modal_mass``, ``coefficients``, ``transverse``, ``decks``, ``width``, ``meta``)."""
         allowed = {"frequency_hz", "damping_ratio", "modal_mass", "coefficients", "transverse",
-                   "decks", "width", "meta", "mass_per_length", "spans", "span_index"}
+                   "decks", "width", "meta", "mass_per_length", "spans", "span_index",
+                   "continuous"}
         for k in changes:
             if k not in allowed:
                 raise ValueError(f"with_modes: unknown field {k!r}; allowed are {sorted(allowed)}")
@@ -631,7 +811,10 @@ class BridgeModel:
         si = int(span)
         if not 0 <= si < len(self.spans):
             raise ValueError(f"span={span!r} must be a span index 0..{len(self.spans) - 1}")
-        Ls = self.spans[si]
+        if self.continuous:  # the mode lives on the whole girder
+            si, Ls = 0, self.span
+        else:
+            Ls = self.spans[si]
         mx = _shape_max(a[None], b[None], Ls, self.width)[0]
         if mx <= 0:
             raise ValueError("the new mode's shape vanishes on the deck; check coefficients/transverse")
@@ -661,7 +844,9 @@ class BridgeModel:
                        transverse=B, span_index=S)
 
     def __repr__(self) -> str:
-        sp = "" if len(self.spans) == 1 else f" ({len(self.spans)} spans)"
+        sp = ("" if len(self.spans) == 1 else
+              f" (continuous over {len(self.spans)} spans)" if self.continuous else
+              f" ({len(self.spans)} spans)")
         rows = [f"<oma.sim.BridgeModel: span {self.span:g} m{sp}, {self.n_modes} modes, "
                 f"{self.n_terms} sine terms, decks {[d[0] for d in self.decks]}>"]
         for j in range(self.n_modes):

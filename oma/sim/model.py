@@ -17,8 +17,21 @@ import numpy as np
 
 from .._validation import check_option, check_positive
 from .bridge import BridgeModel
+from .limits import check_speed
+from .track import LoadSpread
 
-__all__ = ["PassageModel", "AmplitudeDamping", "Parked", "VEHICLE_MODES", "DIRECTIONS"]
+__all__ = ["PassageModel", "AmplitudeDamping", "Parked", "VEHICLE_MODES", "DIRECTIONS",
+           "register_effect"]
+
+#: effect name -> effect class; filled by :mod:`oma.sim.effects` when it is imported (the
+#: effects depend on this module, never the other way round)
+_EFFECTS: dict = {}
+
+
+def register_effect(cls):
+    """Make an effect class known to :meth:`PassageModel.with_effect` by its name (a decorator)."""
+    _EFFECTS[cls.name] = cls
+    return cls
 
 VEHICLE_MODES = ("moving_force", "full")
 DIRECTIONS = ("x+", "x-")
@@ -120,9 +133,13 @@ class PassageModel:
         Further profiles added to ``irregularity`` (a dip, ...).  A load-dependent
         defect (``HangingSleepers``: an object with ``profile(wheel_load)``) gets each
         axle's static wheel load (half the axle load: one rail).
-    load_spread : None, (offsets, weights) or an object with ``offsets``, ``weights``
+    load_spread : None, LoadSpread, (offsets, weights) or an object with ``offsets``, ``weights``
         Distribution of each axle load over several points of the deck
-        (e.g. 25/50/25 % over three sleepers), offsets in m along the track.
+        (e.g. 25/50/25 % over three sleepers, :func:`oma.sim.load_spread`), offsets in m
+        along the track; stored as a :class:`~oma.sim.track.LoadSpread`.  None: point
+        loads.  A model built for a scenario passage
+        (:meth:`oma.scenario.Scenario.passage_model`) spreads the loads as the
+        scenario's ``[track]`` says.
     amplitude_damping : AmplitudeDamping or None
     meta : dict
         Carried (passage number, source), not interpreted.
@@ -154,6 +171,7 @@ class PassageModel:
             if not np.isfinite(v) or v < 0:
                 raise ValueError(f"speed={self.speed!r} must be a finite speed >= 0 m/s "
                                  "(use direction='x-' for the other way)")
+            v = check_speed(v, allow_zero=True)
             object.__setattr__(self, "speed", v)
         elif not isinstance(self.speed, Parked) and not (hasattr(self.speed, "position")
                                                           and hasattr(self.speed, "speed")):
@@ -192,7 +210,61 @@ class PassageModel:
             raise ValueError("amplitude_damping must be an AmplitudeDamping or None")
         if self.amplitude_damping is not None:
             self.amplitude_damping.arrays(self.bridge)
+        ls = self.load_spread
+        if ls is not None and not isinstance(ls, LoadSpread):
+            if hasattr(ls, "offsets") and hasattr(ls, "weights"):
+                ls = LoadSpread(ls.offsets, ls.weights)
+            else:
+                try:
+                    o, w = ls
+                except (TypeError, ValueError):
+                    raise ValueError("load_spread must be None, a LoadSpread, (offsets, weights) or "
+                                     "an object with offsets and weights") from None
+                try:
+                    ls = LoadSpread(o, w)
+                except ValueError as exc:
+                    raise ValueError(f"load_spread: {exc}".replace("LoadSpread", "load_spread")
+                                     .replace("load_spread: load_spread", "load_spread")) from None
+            object.__setattr__(self, "load_spread", ls)
         object.__setattr__(self, "meta", dict(self.meta or {}))
+
+    @property
+    def load_distribution(self) -> str:
+        """How each axle load reaches the deck, in plain words."""
+        if self.load_spread is None:
+            return "each axle load at one point of the deck (point loads)"
+        return self.load_spread.description
+
+    @property
+    def description(self) -> str:
+        """The passage model in plain words: train, vehicle model, speed, track, load spread."""
+        tr = self.train
+        n_ax = len(getattr(tr, "axle_positions", ()))
+        veh = ("static axle loads (moving forces)" if self.vehicle_model == "moving_force"
+               else "its vehicles' own dynamics (inertia and suspensions)")
+        if isinstance(self.speed, Parked):
+            sp = f"standing with its front {self.speed.position:g} m past the entry"
+        elif isinstance(self.speed, float):
+            sp = f"{self.speed:g} m/s ({3.6 * self.speed:.0f} km/h) constant"
+        else:
+            acc = getattr(self.speed, "acceleration", None)
+            acc = acc if isinstance(acc, numbers.Real) else None
+            sp = (f"{self.entry_speed:g} m/s at entry"
+                  + ("" if acc is None else (f", accelerating at {acc:g} m/s^2" if acc > 0 else
+                                             f", braking at {-acc:g} m/s^2" if acc < 0 else
+                                             ", constant")))
+        scale = "" if self.axle_load_scale == 1.0 else f", loads x {self.axle_load_scale:g}"
+        extras = []
+        if self.irregularity is not None:
+            extras.append("a rail irregularity profile")
+        if self.defects:
+            extras.append(f"{len(self.defects)} local track defect(s)")
+        if self.amplitude_damping is not None:
+            extras.append("amplitude-dependent damping")
+        extra = ("; with " + ", ".join(extras)) if extras else ""
+        return (f"train {getattr(tr, 'name', '?')!r} ({n_ax} axles) as {veh}{scale}, {sp}, "
+                f"direction {self.direction}, track at y = {self.track_y:g} m; "
+                f"{self.load_distribution}{extra}")
 
     def replace(self, **changes) -> "PassageModel":
         """A copy with some fields changed (validated again)."""
@@ -213,9 +285,15 @@ class PassageModel:
         --------
         ``model.with_effect("traffic_stiffness", {"frequency_scale": 0.96})``
         """
-        from .effects import with_effect
-
-        return with_effect(self, effect, params)
+        if isinstance(effect, str):
+            if effect not in _EFFECTS:
+                known = ", ".join(_EFFECTS) or "none (import oma.sim.effects)"
+                raise ValueError(f"unknown effect {effect!r}; known effects are {known}")
+            effect = _EFFECTS[effect]()
+        if not hasattr(effect, "apply"):
+            raise ValueError(f"effect must be an effect name or an Effect, got "
+                             f"{type(effect).__name__}")
+        return effect.apply(self, params)
 
     @property
     def entry_speed(self) -> float:

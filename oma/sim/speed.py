@@ -57,6 +57,13 @@ class SpeedProfile:
             raise ValueError(
                 f"SpeedProfile.v0={self.v0!r} m/s must be > 0; a train that enters the span moves "
                 f"(a parked train is a static load case, not a passage)")
+        from .limits import MAX_ACCELERATION, check_speed
+
+        check_speed(self.v0, "SpeedProfile.v0")
+        if abs(self.acceleration) > MAX_ACCELERATION:
+            raise ValueError(f"SpeedProfile.acceleration={self.acceleration:g} m/s^2 is beyond the "
+                             f"limit of +-{MAX_ACCELERATION:g} m/s^2 (trains brake at about 1-2.5 "
+                             "m/s^2); give it in m/s^2")
 
     # ------------------------------------------------------------------ derived
     @property

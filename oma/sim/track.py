@@ -13,6 +13,7 @@ read_profile          a measured profile from a CSV file (columns x, r)
 dip                   a smooth cosine dip at a position
 HangingSleepers       sleepers with gaps under them at an approach: load-dependent profile
 load_spread           axle-load distribution over sleepers (25/50/25 %) or a BOEF kernel
+LoadSpread            that distribution as a value (offsets, weights, description)
 """
 
 from __future__ import annotations
@@ -34,6 +35,8 @@ __all__ = [
     "dip",
     "HangingSleepers",
     "load_spread",
+    "LoadSpread",
+    "SPREAD_KINDS",
     "RAIL_EI_UIC60",
 ]
 
@@ -560,43 +563,157 @@ class HangingSleepers:
         return out
 
 
+#: kinds of :func:`load_spread` and the scenario names they answer to
+SPREAD_KINDS = ("sleepers", "boef", "none")
+_SPREAD_ALIASES = {"ballasted": "sleepers", "slab": "boef", "point": "none"}
+#: default foundation modulus of a rail on elastic pads, N/m^2
+FOUNDATION_MODULUS = 1.0e8
+#: width of a sleeper's footprint, m (monoblock concrete sleeper) for the ballast spread
+SLEEPER_WIDTH = 0.25
+
+
+@dataclass(frozen=True, eq=False)
+class LoadSpread:
+    """How the track hands one axle load to the deck: points along the track and weights.
+
+    Unpacks as ``offsets, weights`` (``off, w = load_spread(...)``).
+
+    Attributes
+    ----------
+    offsets : ndarray
+        m along the track relative to the axle (positive ahead of it, in the deck's x).
+    weights : ndarray
+        Share of the axle load at each offset; they sum to 1.
+    kind : str
+        'sleepers', 'boef' or 'none'.
+    description : str
+        The distribution in plain words (printed by reports).
+    """
+
+    offsets: np.ndarray
+    weights: np.ndarray
+    kind: str = "custom"
+    description: str = ""
+
+    def __post_init__(self):
+        o = np.atleast_1d(np.asarray(self.offsets, float)).copy()
+        w = np.atleast_1d(np.asarray(self.weights, float)).copy()
+        if o.shape != w.shape or o.ndim != 1 or o.size == 0:
+            raise ValueError(f"LoadSpread: {o.size} offsets for {w.size} weights; give one weight "
+                             "per offset")
+        if not (np.all(np.isfinite(o)) and np.all(np.isfinite(w))):
+            raise ValueError("LoadSpread: offsets and weights must be finite")
+        if not np.isclose(w.sum(), 1.0, rtol=1e-6):
+            raise ValueError(f"LoadSpread weights sum to {w.sum():g}; they must sum to 1")
+        o.flags.writeable = False
+        w.flags.writeable = False
+        object.__setattr__(self, "offsets", o)
+        object.__setattr__(self, "weights", w)
+        if not self.description:
+            object.__setattr__(self, "description",
+                               "each axle load at one point of the deck (point loads)"
+                               if o.size == 1 and o[0] == 0.0 else
+                               f"each axle load spread over {o.size} points "
+                               f"{o.min():+.2f} .. {o.max():+.2f} m around the axle")
+
+    def __iter__(self):
+        yield self.offsets
+        yield self.weights
+
+    def __len__(self) -> int:
+        return 2
+
+    @property
+    def n_points(self) -> int:
+        return int(self.offsets.size)
+
+    @property
+    def extent(self) -> float:
+        """Largest distance (m) from the axle that carries load."""
+        return float(np.max(np.abs(self.offsets)))
+
+    def __repr__(self) -> str:
+        return f"<LoadSpread {self.kind}: {self.description}>"
+
+
 def load_spread(kind: str = "sleepers", sleeper_spacing: float = 0.6, *,
-                rail_EI: float = RAIL_EI_UIC60, foundation_modulus: float = 1.0e8,
-                dx: float | None = None, extent: float | None = None):
+                rail_EI: float = RAIL_EI_UIC60, foundation_modulus: float = FOUNDATION_MODULUS,
+                dx: float | None = None, extent: float | None = None,
+                ballast_depth: float = 0.0, sleeper_width: float = SLEEPER_WIDTH) -> LoadSpread:
     """How an axle load spreads on the deck: offsets (m) and weights summing to 1.
 
     Parameters
     ----------
-    kind : {'sleepers', 'boef', 'none'}
-        'sleepers': EN 1991-2 6.3.6.2, 25 % / 50 % / 25 % on the sleeper under the
-        axle and its neighbours; 'boef': the support pressure of a rail on an elastic
-        foundation, ``q(x)/P = beta/2 exp(-beta|x|) (cos beta|x| + sin beta|x|)``,
-        sampled every ``dx`` m over ``|x| <= extent`` and normalised to sum 1 (the
-        small negative lobes, where the rail lifts off, are kept); 'none': the point load.
+    kind : {'sleepers', 'boef', 'none'} (or the scenario's 'ballasted', 'slab')
+        'sleepers' ('ballasted'): EN 1991-2 6.3.6.2, the rail hands the axle load to
+        the sleeper under it (1/2) and its two neighbours (1/4 each); 'boef' ('slab'):
+        the support pressure of a rail on an elastic foundation,
+        ``q(x)/P = beta/2 exp(-beta|x|) (cos beta|x| + sin beta|x|)`` with
+        ``beta = (k / (4 EI))^(1/4)``, sampled every ``dx`` m over ``|x| <= extent`` and
+        normalised to sum 1 (the small negative lobes, where the rail lifts off, are
+        kept); 'none': the point load.
     sleeper_spacing : float, optional
         m (default 0.6).
     rail_EI, foundation_modulus : float, optional
-        For 'boef': rail bending stiffness N m^2 and foundation modulus N/m^2.
+        For 'boef': rail bending stiffness N m^2 and foundation modulus N/m^2 (both
+        for the rails of the track together, or both per rail: only their ratio counts).
     dx : float, optional
-        For 'boef': sample spacing, m (default ``sleeper_spacing``: the share of each sleeper).
+        For 'boef': sample spacing, m (default ``sleeper_spacing``: the share of each
+        rail support).
     extent : float, optional
         For 'boef': half-width of the kernel, m (default ``2 pi / beta``).
+    ballast_depth : float, optional
+        For 'sleepers': depth of ballast under the sleepers, m; when > 0 each sleeper's
+        share spreads further through the ballast at 4:1 (EN 1991-2 6.3.6.3) uniformly
+        over ``sleeper_width + ballast_depth / 2``, sampled at 5 points per sleeper.
+    sleeper_width : float, optional
+        m (default 0.25), for the ballast spread.
 
     Returns
     -------
-    offsets, weights : ndarray
+    LoadSpread
+        Unpacks as ``offsets, weights``; ``description`` says it in words.
     """
-    check_option(kind, ("sleepers", "boef", "none"), "kind")
-    s = check_positive(sleeper_spacing, "sleeper_spacing")
+    kind = _SPREAD_ALIASES.get(kind, kind) if isinstance(kind, str) else kind
+    check_option(kind, SPREAD_KINDS, "kind")
+    s = check_positive(sleeper_spacing, "sleeper_spacing",
+                       fix="give the sleeper spacing in m (0.6 is usual)")
+    if s > 2.0:
+        raise ValueError(f"sleeper_spacing={s:g} m is implausible: sleepers lie 0.5-0.75 m apart "
+                         "(limit 2 m); give it in m")
     if kind == "none":
-        return np.array([0.0]), np.array([1.0])
+        return LoadSpread(np.array([0.0]), np.array([1.0]), "none",
+                          "each axle load at one point of the deck (point loads)")
     if kind == "sleepers":
-        return np.array([-s, 0.0, s]), np.array([0.25, 0.5, 0.25])
-    b = _boef_beta(check_positive(rail_EI, "rail_EI"), check_positive(foundation_modulus, "foundation_modulus"))
+        off, w = np.array([-s, 0.0, s]), np.array([0.25, 0.5, 0.25])
+        text = (f"each axle load spread by the rail over three sleepers {s:g} m apart, "
+                "1/4 - 1/2 - 1/4 (EN 1991-2 6.3.6.2)")
+        d = float(ballast_depth)
+        if not math.isfinite(d) or d < 0 or d > 2.0:
+            raise ValueError(f"ballast_depth={ballast_depth!r} must be between 0 and 2 m")
+        if d > 0:
+            width = check_positive(sleeper_width, "sleeper_width") + d / 2
+            sub = width * (np.arange(5) - 2) / 5.0
+            off = (off[:, None] + sub[None, :]).ravel()
+            w = np.repeat(w / 5.0, 5)
+            text += (f", then through {d:g} m of ballast at 4:1 over {width:.2f} m under each "
+                     "sleeper (EN 1991-2 6.3.6.3)")
+        return LoadSpread(off, w, "sleepers", text)
+    EI = check_positive(rail_EI, "rail_EI", fix="give the rail bending stiffness in N m^2")
+    k = check_positive(foundation_modulus, "foundation_modulus",
+                       fix="give the foundation modulus in N/m^2")
+    b = _boef_beta(EI, k)
     dx = s if dx is None else check_positive(dx, "dx")
     extent = 2 * np.pi / b if extent is None else check_positive(extent, "extent")
+    if extent / dx > 2000:
+        raise ValueError(f"load_spread: extent {extent:.3g} m sampled every {dx:.3g} m gives more "
+                         "than 4000 points; give a larger dx (or check rail_EI / "
+                         "foundation_modulus)")
     m = int(math.floor(extent / dx + 1e-9))
     off = dx * np.arange(-m, m + 1)
     a = b * np.abs(off)
     q = b / 2 * np.exp(-a) * (np.cos(a) + np.sin(a))
-    return off, q / q.sum()
+    text = (f"each axle load spread by the rail on an elastic foundation (rail EI {EI:.3g} N m^2, "
+            f"foundation modulus {k:.3g} N/m^2: characteristic length {1 / b:.2f} m), "
+            f"{off.size} points over +-{m * dx:.2f} m")
+    return LoadSpread(off, q / q.sum(), "boef", text)

@@ -34,7 +34,7 @@ def test_parse_speeds():
     np.testing.assert_allclose(parse_speeds("120, 150"), [120, 150])
     with pytest.raises(ValueError, match="must be start:stop:step"):
         parse_speeds("100:90:1")
-    with pytest.raises(ValueError, match="must be > 0 km/h"):
+    with pytest.raises(ValueError, match="> 0 km/h"):
         parse_speeds("0,100")
 
 

@@ -31,6 +31,7 @@ from .speed_variation import SpeedVariation
 from .track_irregularity import TrackIrregularity
 from .traffic_stiffness import TrafficStiffness
 from .vehicle_dynamics import VehicleDynamics
+from ..model import register_effect
 
 __all__ = ["Effect", "Parameter", "EFFECTS", "EFFECT_NAMES", "get_effect", "with_effect",
            "VehicleDynamics", "Damping", "AmplitudeDependentDamping", "TrackIrregularity",
@@ -43,6 +44,9 @@ EFFECTS = {cls.name: cls for cls in (VehicleDynamics, Damping, AmplitudeDependen
                                      SpeedVariation, LoadEccentricity, MissingMode,
                                      AxleLoadScale)}
 EFFECT_NAMES = tuple(EFFECTS)
+for _cls in EFFECTS.values():
+    register_effect(_cls)
+del _cls
 
 
 def get_effect(name) -> Effect:
