@@ -6,25 +6,64 @@ busy machine with few cores their spinning makes a 120 x 120 eigenproblem 10
 to 60 times slower (measured: 60 eigs of orders 2..120, 13.7 s with 2 threads
 under load, 0.2 s with one).  :func:`single_blas_thread` limits every loaded
 BLAS (numpy's and scipy's copies) to one thread for a block, through
-threadpoolctl, and restores the previous counts afterwards.  It changes a
-process-wide setting while the block runs; set ``OMA_BLAS_THREADS_UNTOUCHED=1``
-to leave the thread pools alone.
+threadpoolctl, and restores the previous counts afterwards.
+
+The thread count of a BLAS library is a setting of the whole process.  So
+that several threads calling the identifiers at once never leave it changed,
+the limit is reference-counted under a lock: the first block to enter sets it
+(remembering the counts found), nested and concurrent blocks share it, and the
+last block to leave restores the counts found by the first.  While any block
+runs, other threads of the process also see one BLAS thread.  Set
+``OMA_BLAS_THREADS_UNTOUCHED=1`` to leave the thread pools alone.
 """
 
 from __future__ import annotations
 
 import os
-from contextlib import contextmanager, nullcontext
+import threading
+from contextlib import contextmanager
 
-from threadpoolctl import threadpool_limits
+__all__ = ["single_blas_thread", "active_blocks"]
 
-__all__ = ["single_blas_thread"]
+_lock = threading.Lock()
+_state = {"depth": 0, "limiter": None}
+
+
+def active_blocks() -> int:
+    """How many :func:`single_blas_thread` blocks are running now (all threads)."""
+    return _state["depth"]
+
+
+def _enter() -> None:
+    with _lock:
+        if _state["depth"] == 0:
+            from threadpoolctl import threadpool_limits
+
+            _state["limiter"] = threadpool_limits(limits=1, user_api="blas")
+        _state["depth"] += 1
+
+
+def _leave() -> None:
+    with _lock:
+        _state["depth"] -= 1
+        if _state["depth"] == 0:
+            limiter, _state["limiter"] = _state["limiter"], None
+            if limiter is not None:
+                limiter.restore_original_limits()
 
 
 @contextmanager
 def single_blas_thread():
-    """Run the block (or decorated function) with BLAS limited to one thread."""
-    guard = (nullcontext() if os.environ.get("OMA_BLAS_THREADS_UNTOUCHED")
-             else threadpool_limits(limits=1, user_api="blas"))
-    with guard:
+    """Run the block (or decorated function) with BLAS limited to one thread.
+
+    Safe to nest and to use from several threads at once: the previous thread
+    counts are restored when the last running block ends.
+    """
+    if os.environ.get("OMA_BLAS_THREADS_UNTOUCHED"):
         yield
+        return
+    _enter()
+    try:
+        yield
+    finally:
+        _leave()
