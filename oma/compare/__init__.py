@@ -6,8 +6,9 @@ ResidualMap        residual energy by phase x frequency band x sensor
 nmae, nmae_dtw     the error measures (plain and after dynamic time warping)
 rms_ratio, peak_ratio
 train_distances    axle / bogie / car distances of a train (passing frequencies v/d)
-diagnose           rank candidate effects: signature, fit on one passage, validate on another
-Diagnosis          ranking, verdict, evidence; to_json() gives the SCENARIO.md JSON
+diagnose           add the missing effects in turn: score, fit, validate, add, repeat
+diagnose_scenario  the same on a scenario's passages (records, sensors, free-decay evidence)
+Diagnosis          ranking, added steps, verdict, reason, warnings; to_json() is SCENARIO.md's
 ErrorHistory       baseline, + effect A, + effect B ... error on each passage
 error_history      build one by adding effects to the baseline models one after the other
 """
@@ -15,7 +16,8 @@ error_history      build one by adding effects to the baseline models one after 
 from .align import Alignment, LowpassSpec, align, apply_lowpass
 from .comparison import METRICS, PHASES, Comparison, compare, train_distances
 from .metrics import amplitude_spectrum, band_mean_square, nmae, peak_ratio, rms_ratio
-from .diagnose import CandidateResult, Diagnosis, default_simulate, diagnose, error_history
+from .diagnose import (CandidateResult, DiagnoseOptions, Diagnosis, Step, default_simulate,
+                       diagnose, diagnose_scenario, error_history)
 from .dtw import dtw, nmae_dtw
 from .history import ErrorHistory
 from .residuals import Band, ResidualMap, partition_bands, passing_bands, residual_map
@@ -23,5 +25,6 @@ from .residuals import Band, ResidualMap, partition_bands, passing_bands, residu
 __all__ = ["compare", "Comparison", "PHASES", "METRICS", "Alignment", "LowpassSpec", "align",
            "apply_lowpass", "nmae", "nmae_dtw", "dtw", "rms_ratio", "peak_ratio",
            "band_mean_square", "amplitude_spectrum", "ResidualMap", "Band", "partition_bands",
-           "passing_bands", "residual_map", "train_distances", "diagnose", "Diagnosis",
+           "passing_bands", "residual_map", "train_distances", "diagnose", "diagnose_scenario",
+           "DiagnoseOptions", "Diagnosis", "Step",
            "CandidateResult", "default_simulate", "ErrorHistory", "error_history"]
