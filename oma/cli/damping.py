@@ -3,45 +3,83 @@
 from __future__ import annotations
 
 import argparse
+import json
+import math
+import re
+import sys
 from pathlib import Path
 
 __all__ = ["add_parser", "run"]
+
+_METHODS = ["prony", "matrix_pencil", "era", "log_decrement", "all"]
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "damping", help="damping ratios from the free decay after train passages",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
         description=(
             "For each passage record: find the free decay (after --t-exit, from --t-entry and "
-            "--speed with --span and --train-length, or from the energy envelope), band-filter "
-            "the record around each mode (Chebyshev II, zero phase), and fit damped sinusoids "
-            "jointly over the channels (Prony by default). Without --band, one band is put "
-            "around each spectral peak of the free decay. Prints one row per passage and "
-            "mode, then the mean per mode."))
+            "--speed with --span and --train-length, from the energy envelope, or from the "
+            "first sample with --free-decay / --t-exit 0), band-filter the record around each "
+            "mode (Chebyshev II, zero phase), and fit damped sinusoids jointly over the "
+            "channels that pass the record's quality check. Without --band, one band is put "
+            "around each spectral peak of the free decay, never on an electrical line "
+            "(16.7, 50, 60 Hz and harmonics) nor on a line already present before the train. "
+            "Every fit carries a standard deviation (over later start times and single "
+            "channels) and a quality flag good / uncertain / bad with its reasons. Prints one "
+            "row per passage and mode, then the mean per mode over the fits not rated bad."))
     p.add_argument("files", nargs="+", metavar="FILE", help="passage records (any format "
-                   "oma.io.read understands)")
-    p.add_argument("--band", nargs=2, type=float, metavar=("LOW", "HIGH"),
-                   help="one frequency band, Hz, holding --modes modes (default: automatic bands)")
-    p.add_argument("--modes", type=int, metavar="N",
-                   help="modes to fit: in --band (default 1), or the N strongest spectral peaks")
-    p.add_argument("--t-exit", type=float, nargs="+", metavar="SECONDS",
+                   "oma reads: csv, asc, mat, h5, tdms, uff, zip, gz)")
+    p.add_argument("--band", nargs=2, type=float, metavar=("LOW", "HIGH"), default=None,
+                   help="one frequency band, Hz, holding --modes modes (default: automatic "
+                        "bands)")
+    p.add_argument("--modes", type=int, metavar="N", default=None,
+                   help="modes to fit: in --band (default 1), or the N strongest spectral "
+                        "peaks (default: every peak)")
+    p.add_argument("--t-exit", type=float, nargs="+", metavar="SECONDS", default=None,
                    help="last axle off the span, s from the record start (one value, or one "
-                        "per file)")
-    p.add_argument("--t-entry", type=float, nargs="+", metavar="SECONDS",
+                        "per file); 0 = a free decay from the first sample")
+    p.add_argument("--t-entry", type=float, nargs="+", metavar="SECONDS", default=None,
                    help="first axle on the span, s (one value, or one per file)")
-    p.add_argument("--speed", type=float, nargs="+", metavar="M/S",
+    p.add_argument("--free-decay", action="store_true",
+                   help="the records are free decays from their first sample (impact or "
+                        "release test)")
+    p.add_argument("--speed", type=float, nargs="+", metavar="M/S", default=None,
                    help="train speed, m/s (one value, or one per file)")
-    p.add_argument("--span", type=float, metavar="M", help="span length, m")
-    p.add_argument("--train-length", type=float, metavar="M",
-                   help="first to last axle, m (with --t-entry, --speed and --span gives t_exit)")
+    p.add_argument("--span", type=float, metavar="M", default=None, help="span length, m")
+    p.add_argument("--train-length", type=float, metavar="M", default=None,
+                   help="first to last axle, m (with --t-entry, --speed and --span gives "
+                        "t_exit)")
     p.add_argument("--margin", type=float, default=0.0, metavar="SECONDS",
-                   help="seconds skipped after t_exit (default 0)")
-    p.add_argument("--method", default="prony",
-                   choices=["prony", "matrix_pencil", "era", "log_decrement"],
-                   help="fit of the free decay (default prony)")
-    p.add_argument("--fs", type=float, help="sampling rate, Hz, for files that do not state it")
-    p.add_argument("--out", metavar="CSV", help="write the table to this CSV file")
-    p.add_argument("--plot", metavar="PNG", help="write the fitted decays over the measured ones")
+                   help="seconds skipped after t_exit")
+    p.add_argument("--method", default="prony", choices=_METHODS,
+                   help="fit of the free decay; 'all' runs every method side by side and "
+                        "flags a spread of the damping ratios above 30 %%")
+    p.add_argument("--modal-set", metavar="FILE", default=None,
+                   help="identified modes (JSON or HDF5 written by oma identify): a fit more "
+                        "than 3 %% from every mode is rated uncertain")
+    p.add_argument("--keep-flagged", action="store_true",
+                   help="fit channels that the quality check flags (dead, clipped, spikes) too")
+    p.add_argument("--fs", type=float, metavar="HZ", default=None,
+                   help="sampling rate, Hz, for files that do not state it")
+    p.add_argument("--time-column", metavar="NAME|INDEX", default=None,
+                   help="time column of a text file (name or 0-based index; 'none' for none)")
+    p.add_argument("--channels", metavar="A,B,...", default=None,
+                   help="read only these channels")
+    p.add_argument("--units", metavar="UNIT", default=None,
+                   help="units of the values in the file, e.g. g or m/s^2")
+    p.add_argument("--decimal", metavar="CHAR", default=None,
+                   help="decimal separator of a text file, e.g. ','")
+    p.add_argument("-o", "--out", metavar="FILE", default=None,
+                   help="write the table to this CSV file")
+    p.add_argument("--plot", metavar="FILE", default=None,
+                   help="write the fitted decays over the measured ones (PNG, PDF, SVG)")
+    p.add_argument("--json", metavar="FILE", default=None,
+                   help="write the table and notes as JSON ('-' = stdout)")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+    p.add_argument("-v", "--verbose", action="store_true",
+                   help="also print the reasons behind every flag and the skipped bands")
     return p
 
 
@@ -56,58 +94,173 @@ def _per_file(values, n, name):
     return list(values)
 
 
+def _same(a: Path, b: Path) -> bool:
+    try:
+        return a.resolve() == b.resolve()
+    except OSError:
+        return False
+
+
+def _check_outputs(args):
+    """Refuse an output that is an input, or one file given for two outputs."""
+    inputs = [Path(f) for f in args.files]
+    if args.modal_set:
+        inputs.append(Path(args.modal_set))
+    outs = [(flag, Path(v)) for flag, v in (("--out", args.out), ("--plot", args.plot),
+                                             ("--json", args.json)) if v and v != "-"]
+    for flag, o in outs:
+        for i in inputs:
+            if _same(o, i):
+                raise ValueError(f"{flag} {o} is one of the inputs; writing it would destroy "
+                                 "the record: choose another file name")
+    for k, (f1, o1) in enumerate(outs):
+        for f2, o2 in outs[k + 1:]:
+            if _same(o1, o2):
+                raise ValueError(f"{f1} and {f2} name the same file {o1}; give two files")
+    for flag, o in outs:
+        if not o.parent.exists():
+            raise ValueError(f"{flag} {o}: the folder {o.parent} does not exist")
+
+
+def _read_options(args) -> dict:
+    kw = {}
+    if args.fs is not None:
+        kw["fs"] = args.fs
+    if args.time_column is not None:
+        tc = args.time_column
+        kw["time_column"] = False if tc.lower() in ("none", "false") else \
+            (int(tc) if tc.lstrip("-").isdigit() else tc)
+    if args.channels:
+        kw["channels"] = [c.strip() for c in args.channels.split(",") if c.strip()]
+    if args.units:
+        kw["units"] = args.units
+    if args.decimal:
+        kw["decimal"] = args.decimal
+    return kw
+
+
+def _cli_advice(msg: str) -> str:
+    """Read errors speak of the Python call; on the command line the option is --fs."""
+    msg = re.sub(r"(e\.g\. )?read\(path, fs=[^)]*\)", "--fs HZ", msg)
+    msg = msg.replace("fs=<Hz>", "--fs HZ")
+    return msg
+
+
+def _jsonable(v):
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    if hasattr(v, "item"):
+        return _jsonable(v.item())
+    return v
+
+
 def run(args) -> int:
     import pandas as pd
 
-    from ..damping import damping_table, passage_damping
-    from ..io import read
+    from ..damping import PassageDamping, damping_table, passage_damping
+    from ..io import ReadError, read
 
+    # with --json - the JSON owns stdout: the table and notes go to stderr
+    stream = sys.stderr if args.json == "-" else sys.stdout
+    say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, file=stream))
+    _check_outputs(args)
     n = len(args.files)
     t_exit = _per_file(args.t_exit, n, "t-exit")
     t_entry = _per_file(args.t_entry, n, "t-entry")
     speed = _per_file(args.speed, n, "speed")
+    if args.free_decay and any(v not in (None, 0.0) for v in t_exit + t_entry):
+        raise ValueError("--free-decay analyses the record from its first sample; leave out "
+                         "--t-exit and --t-entry (or give --t-exit 0)")
+    modes = None
+    if args.modal_set:
+        from ..core.modal_set import ModalSet
+
+        if not Path(args.modal_set).exists():
+            raise FileNotFoundError(f"--modal-set {args.modal_set}: no such file")
+        modes = ModalSet.load(args.modal_set)
+    read_kw = _read_options(args)
     results = []
     for i, f in enumerate(args.files):
         path = Path(f)
-        if not path.exists():
-            raise FileNotFoundError(f"{f}: no such file")
-        kw = {} if args.fs is None else {"fs": args.fs}
-        rec = read(path, **kw)
         try:
+            if not path.exists():
+                raise FileNotFoundError(f"{f}: no such file")
+            try:
+                rec = read(path, **read_kw)
+            except ReadError as exc:
+                raise ValueError(_cli_advice(str(exc))) from None
             res = passage_damping(rec, band=args.band, n_modes=args.modes, method=args.method,
                                   t_entry=t_entry[i], t_exit=t_exit[i], speed=speed[i],
                                   span=args.span, train_length=args.train_length,
-                                  margin=args.margin, name=str(f))
-        except ValueError as exc:
-            raise ValueError(f"{f}: {exc}") from None
+                                  margin=args.margin, free_decay=args.free_decay,
+                                  exclude_flagged=not args.keep_flagged, modes=modes,
+                                  name=str(f), on_error="record")
+        except (ValueError, KeyError, FileNotFoundError) as exc:
+            msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
+            res = PassageDamping(None, [], [], [], str(f), speed[i], float("nan"),
+                                 {"method": args.method}, (), msg)
+        if res.error:
+            print(f"oma damping: {f}: {res.error}", file=sys.stderr)
         results.append(res)
+    if not any(r.ok for r in results):
+        if n == 1:
+            raise ValueError(f"{args.files[0]}: {results[0].error}")
+        raise ValueError(f"none of the {n} passages gave a damping estimate (see the messages "
+                         "above)")
     table = damping_table(results)
     cols = ["file", "passage", "speed", "peak_acceleration", "mode", "frequency_hz",
-            "damping_ratio", "method", "channel", "band_low", "band_high", "t_free", "t_fit",
-            "t_end",
-            "residual", "frequency_std", "damping_std", "n"]
+            "damping_ratio", "damping_std", "frequency_std", "quality", "method",
+            "method_spread", "reasons", "error", "channel", "band_low", "band_high", "t_free",
+            "t_fit", "t_end", "residual", "n_fits", "excluded_channels", "notes", "n"]
     table = table[[c for c in cols if c in table.columns]]
-    with pd.option_context("display.width", 200, "display.max_columns", 20):
-        show = table[["file", "passage", "mode", "frequency_hz", "damping_ratio", "method"]].copy()
-        show["damping_%"] = 100 * show.pop("damping_ratio")
-        print(show.to_string(index=False, float_format=lambda v: f"{v:.3f}"))
-    for res in results:
-        s = res.segments
-        print(f"# {res.name}: free decay {s.t_free:.3f}-{s.t_end:.3f} s ({s.method}"
-              f"{'' if s.method != 'envelope' else ', estimated from the energy envelope'})")
+    if not args.quiet:
+        show = table[["file", "passage", "mode", "frequency_hz", "damping_ratio",
+                      "damping_std", "quality", "method", "residual"]].copy()
+        show["file"] = [Path(str(v)).name for v in show["file"]]
+        show.insert(4, "damping_%", 100 * show.pop("damping_ratio"))
+        show.insert(5, "std_%", 100 * show.pop("damping_std"))
+        with pd.option_context("display.width", 200, "display.max_columns", 20):
+            say(show.to_string(index=False, float_format=lambda v: f"{v:.3f}",
+                               na_rep="-"))
+        for res in results:
+            s = res.segments
+            if s is not None:
+                how = {"envelope": ", estimated from the energy envelope",
+                       "free_decay": ", a free decay from the first sample"}.get(s.method, "")
+                say(f"# {res.name}: free decay {s.t_free:.3f}-{s.t_end:.3f} s ({s.method}{how})")
+            if res.excluded:
+                say(f"# {res.name}: channels left out: {', '.join(res.excluded)}")
+            if args.verbose:
+                for note in res.notes:
+                    say(f"#   {note}")
+                for e in res.estimates:
+                    for r in e.reasons:
+                        say(f"#   {e.method} {', '.join(f'{f:.2f}' for f in e.frequency_hz)} "
+                            f"Hz ({e.quality}): {r}")
+        if not args.verbose and any(r.notes for r in results):
+            say("# bands or channels were skipped; -v lists why")
     if args.out:
         table.to_csv(args.out, index=False)
-        print(f"wrote {args.out}")
+        say(f"wrote {args.out}")
+    if args.json:
+        doc = {"rows": [{k: _jsonable(v) for k, v in row.items()}
+                        for row in table.astype(object).to_dict(orient="records")],
+               "passages": [{"file": r.name, "error": r.error, "notes": list(r.notes),
+                             "excluded_channels": list(r.excluded),
+                             "t_free": None if r.segments is None else r.segments.t_free,
+                             "t_end": None if r.segments is None else r.segments.t_end,
+                             "segmentation": None if r.segments is None else r.segments.method}
+                            for r in results]}
+        text = json.dumps(doc, indent=2, default=str)
+        if args.json == "-":
+            print(text)
+        else:
+            Path(args.json).write_text(text)
+            say(f"wrote {args.json}")
     if args.plot:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
         from ..plot.damping import plot_passage_damping
 
         fig, _ = plot_passage_damping(results)
         fig.savefig(args.plot, dpi=110)
-        plt.close(fig)
-        print(f"wrote {args.plot}")
+        say(f"wrote {args.plot}")
     return 0

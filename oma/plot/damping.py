@@ -9,12 +9,19 @@ import numpy as np
 __all__ = ["plot_decay_fit", "plot_passage_damping", "plot_segments", "plot_amplitude_law"]
 
 
-def _axes(ax, **kw):
-    import matplotlib.pyplot as plt
+def _figure(**kw):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
+    fig = Figure(**kw)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _axes(ax, **kw):
     if ax is None:
-        fig, ax = plt.subplots(**kw)
-        return fig, ax
+        fig = _figure(**kw)
+        return fig, fig.add_subplot(1, 1, 1)
     return ax.figure, ax
 
 
@@ -42,6 +49,9 @@ def plot_decay_fit(decay, estimate, *, channel: str | None = None, ax=None, enve
     if channel is None:
         c = int(np.argmax(np.sum(estimate.amplitude ** 2, axis=1))) if estimate.amplitude.size else 0
         channel = names[c]
+    if channel not in names or channel not in decay.channels:
+        raise KeyError(f"channel {channel!r} is not in the fit (channels {names}); choose one "
+                       "of them")
     c = names.index(channel)
     x = decay.channel(channel)
     t = np.arange(x.size) / decay.fs
@@ -77,28 +87,31 @@ def plot_passage_damping(results, *, max_modes: int = 6, figsize=None):
     (fig, axes)
         ``axes`` has shape (n_passages, n_columns).
     """
-    import matplotlib.pyplot as plt
-
     if not isinstance(results, (list, tuple)):
         results = [results]
     n_col = max(1, min(max_modes, max(len(r.estimates) for r in results)))
-    fig, axes = plt.subplots(len(results), n_col, squeeze=False,
-                             figsize=figsize or (3.6 * n_col, 2.6 * len(results)))
+    fig = _figure(figsize=figsize or (3.6 * n_col, 2.6 * len(results)))
+    axes = np.array(fig.subplots(len(results), n_col, squeeze=False))
     for i, res in enumerate(results):
+        label = Path(res.name).name if res.name else f"passage {i + 1}"
         for j in range(n_col):
             ax = axes[i, j]
             if j >= len(res.estimates):
-                ax.set_visible(False)
+                if j == 0:
+                    ax.set_axis_off()
+                    ax.text(0.02, 0.5, f"{label}: no fit\n{(res.error or '')[:160]}",
+                            fontsize=7, va="center", wrap=True, transform=ax.transAxes)
+                else:
+                    ax.set_visible(False)
                 continue
             est, dec = res.estimates[j], res.decays[j]
             band = res.bands[j]
-            label = Path(res.name).name if res.name else f"passage {i + 1}"
+            # each panel names its own channel (the one drawn), never a neighbour's
             plot_decay_fit(dec, est, ax=ax,
-                           title=f"{label}: {band[0]:.1f}-{band[1]:.1f} Hz\n"
+                           title=f"{label}: {band[0]:.1f}-{band[1]:.1f} Hz, {est.method} "
+                                 f"({est.quality})\n"
                                  + ", ".join(f"{f:.2f} Hz, {100 * z:.2f} %" for f, z in
                                              zip(est.frequency_hz, est.damping_ratio)))
-            if j:
-                ax.set_ylabel("")
             if i < len(results) - 1:
                 ax.set_xlabel("")
     fig.tight_layout()
