@@ -36,7 +36,7 @@ __all__ = ["Progress", "HelpFormatter", "CONVENTION", "add_out", "add_json", "ad
            "add_plot", "add_force", "add_quiet_verbose", "add_read_options", "read_kwargs",
            "read_inputs", "check_outputs", "write_text_output", "write_json_output",
            "save_figure", "report_folder", "say", "note", "command_name", "cli_logging",
-           "LOGGER_NAME", "cli_advice", "scenario_inputs"]
+           "LOGGER_NAME", "cli_advice", "scenario_inputs", "human_stream"]
 
 #: name of the logger the command messages go to
 LOGGER_NAME = "oma.cli"
@@ -318,6 +318,17 @@ def check_outputs(args=None, *, inputs=(), outputs=None, folders=None) -> dict:
     except OutputError as exc:
         print(f"{command_name()}: error: {exc}", file=sys.stderr)
         raise SystemExit(2) from None
+
+
+def human_stream(args):
+    """Where a command prints its human summary: stderr when machine output goes to stdout.
+
+    (``--json -`` or ``-o -``), so that standard output stays valid JSON; else stdout.
+    """
+    for k in ("json", "out"):
+        if getattr(args, k, None) == "-":
+            return sys.stderr
+    return sys.stdout
 
 
 def write_text_output(dest, text: str) -> str:

@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import time
 
-from ._common import (add_json, add_out, add_plot, add_quiet_verbose, check_outputs, save_figure,
-                      say, scenario_inputs, write_json_output)
+from ._common import (add_json, add_out, add_plot, add_quiet_verbose, check_outputs,
+                      human_stream, save_figure, say, scenario_inputs, write_json_output)
 
 __all__ = ["add_parser", "run", "parse_speeds", "MAX_SPEEDS"]
 
@@ -144,19 +144,20 @@ def run(args) -> int:
                                quiet=args.quiet)
     peak = res.peak_acceleration
     i = int(np.argmax(peak))
+    out = human_stream(args)
     over = speeds[peak > args.limit]
     print(f"train {train.name!r} on deck {deck.name}: {speeds.size} speeds {speeds[0]:g}-{speeds[-1]:g} "
           f"km/h, {bridge.n_modes} modes; max deck acceleration {peak[i]:.3g} m/s^2 at "
-          f"{speeds[i]:g} km/h")
+          f"{speeds[i]:g} km/h", file=out)
     if over.size:
         print(f"above the {args.limit:g} m/s^2 limit at {over.size} speed(s), "
-              f"{over.min():g}-{over.max():g} km/h")
+              f"{over.min():g}-{over.max():g} km/h", file=out)
     if args.out:
         header = "speed_kmh," + ",".join(f'"{p}"' for p in res.points)
         with atomic_path(args.out) as tmp:
             np.savetxt(tmp, np.column_stack([speeds, res.max_acceleration]), delimiter=",",
                        header=header, comments="", fmt="%.6g")
-        print(f"wrote {args.out}")
+        print(f"wrote {args.out}", file=out)
     if args.json:
         write_json_output(args.json, {
             "train": train.name, "deck": deck.name, "speeds_kmh": speeds,
@@ -168,5 +169,5 @@ def run(args) -> int:
 
         fig, _ = plot_sweep(res, limit=args.limit)
         save_figure(fig, args.plot, dpi=120)
-        print(f"wrote {args.plot}")
+        print(f"wrote {args.plot}", file=out)
     return 0
