@@ -4,11 +4,25 @@ from __future__ import annotations
 
 import importlib
 
-__all__ = ["require"]
+__all__ = ["require", "MissingDependency"]
+
+
+class MissingDependency(ImportError):
+    """An optional package is not installed; the message names the extra to install.
+
+    Attributes
+    ----------
+    extra : str
+        The ``bridge-oma`` extra that provides the package.
+    """
+
+    def __init__(self, message: str, *, name: str, extra: str):
+        super().__init__(message, name=name)
+        self.extra = extra
 
 
 def require(module: str, extra: str):
-    """Import ``module`` or raise an ImportError naming the pip extra to install.
+    """Import ``module`` or raise :class:`MissingDependency` naming the pip extra to install.
 
     Parameters
     ----------
@@ -20,7 +34,6 @@ def require(module: str, extra: str):
     try:
         return importlib.import_module(module)
     except ImportError as exc:
-        raise ImportError(
+        raise MissingDependency(
             f"this feature needs the optional package {module!r}; install it with "
-            f"pip install 'bridge-oma[{extra}]'"
-        ) from exc
+            f'pip install "bridge-oma[{extra}]"', name=module, extra=extra) from exc
