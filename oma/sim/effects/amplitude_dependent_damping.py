@@ -46,9 +46,23 @@ class AmplitudeDependentDamping(Effect):
         # faster while large, then slower: a convex log-envelope ratio, beyond 0.15 (15 %)
         return clip01((d["curvature"] - 0.1) / 0.4)
 
-    def evidence(self, comparison, context=None) -> str:
+    def evidence(self, comparison, context=None, params=None) -> str:
         r = free_decay_rates(comparison)
         m = r["measured"]
-        return (f"the measured free decay dies out at {m[1]:.3f} 1/s while the amplitude is large "
+        word = "grows" if not (m[1] < m[2]) else "falls"
+        text = (f"the measured free decay dies out at {m[1]:.3f} 1/s while the amplitude is large "
                 f"and {m[2]:.3f} 1/s at its tail, whereas the simulated decay keeps one rate "
-                f"({r['simulated'][0]:.3f} 1/s): the damping grows with amplitude")
+                f"({r['simulated'][0]:.3f} 1/s): the damping {word} with amplitude")
+        return self._with_fit(text, params)
+
+    def describe(self, params, model=None) -> str:
+        p = self.as_dict(params)
+        c, s = p["coefficient"], p["zeta0_scale"]
+        if c < 5e-5:
+            text = "no growth of damping with amplitude (coefficient 0)"
+        else:
+            text = (f"the damping ratio grows by {c:.4f} per m/s^2 of modal acceleration "
+                    f"({100 * c:.2f} % more damping at 1 m/s^2)")
+        if abs(s - 1) >= 5e-4:
+            text += f", with the small-amplitude damping x {s:.3f}"
+        return text

@@ -47,8 +47,16 @@ class ApproachTransition(NeedsVehicles, Effect):
         _, explained = scale_explained(comparison, "forced")
         return clip01(forced * (1.0 - explained) * (1.0 - dtw_gain(comparison, "forced")))
 
-    def evidence(self, comparison, context=None) -> str:
+    def evidence(self, comparison, context=None, params=None) -> str:
         forced = residual_share(comparison, phase="forced")
-        return (f"{100 * forced:.0f} % of the residual energy lies while the train is on the "
+        text = (f"{100 * forced:.0f} % of the residual energy lies while the train is on the "
                 "bridge, locked in time and not a scale: the vehicles enter the span already "
                 "bouncing, as after a dip or hanging sleepers at the approach")
+        return self._with_fit(text, params)
+
+    def describe(self, params, model=None) -> str:
+        d = self.as_dict(params)["depth"]
+        if d < 5e-6:
+            return "no dip at the approach (depth 0 mm)"
+        return (f"a dip {1e3 * d:.1f} mm deep in the rail {self.offset:g} m before the entry "
+                "abutment")

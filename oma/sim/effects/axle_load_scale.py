@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from .base import Effect, Parameter, clip01, replace_model, scale_explained
 
 __all__ = ["AxleLoadScale"]
@@ -35,8 +37,24 @@ class AxleLoadScale(Effect):
             if "free" in comparison.phases else 0.5
         return clip01(explained * (0.5 + 0.5 * agree) * clip01(abs(k - 1.0) / 0.03))
 
-    def evidence(self, comparison, context=None) -> str:
+    def evidence(self, comparison, context=None, params=None) -> str:
         k, explained = scale_explained(comparison, "response")
-        return (f"the measured response is {k:.2f} x the simulated one with the same shape: "
+        word = "heavier" if k > 1 else "lighter"
+        text = (f"the measured response is {k:.2f} x the simulated one with the same shape: "
                 f"a single factor removes {100 * explained:.0f} % of the residual energy, "
-                "as heavier or lighter axles would")
+                f"as {word} axles would")
+        return self._with_fit(text, params)
+
+    def describe(self, params, model=None) -> str:
+        s = self.as_dict(params)["scale"]
+        if abs(s - 1) < 5e-4:
+            return "axle loads as in the catalogue (x 1.000)"
+        word = "heavier" if s > 1 else "lighter"
+        text = f"axle loads {100 * abs(s - 1):.1f} % {word} than the catalogue (x {s:.3f})"
+        if model is not None:
+            try:
+                w = float(np.max(model.train.static_axle_loads)) * model.axle_load_scale
+                text += f": heaviest axle {w / 1e3:.0f} kN -> {w * s / 1e3:.0f} kN"
+            except (AttributeError, ValueError):
+                pass
+        return text

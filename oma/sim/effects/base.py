@@ -15,8 +15,52 @@ from typing import ClassVar, Mapping, Sequence
 import numpy as np
 
 __all__ = ["Parameter", "Effect", "clip01", "free_decay_rates", "decay_log_ratio",
-           "residual_share",
-           "scale_explained", "replace_model"]
+           "residual_share", "scale_explained", "replace_model", "evidence_from",
+           "EVIDENCE_KEYS", "ABSURD_FACTOR"]
+
+#: the keys of the evidence an effect may receive (all optional, SI units)
+EVIDENCE_KEYS = {
+    "free_decay_frequencies_hz": "frequencies measured in the free decay after the train, Hz",
+    "free_decay_damping": "damping ratios measured in the free decay (same order), -",
+    "free_decay_start_s": "record time at which the measured free decay starts, s",
+    "predicted_free_decay_start_s": "record time at which the last axle leaves the bridge at "
+                                    "the stated speed, s",
+}
+#: values beyond the bounds by more than this many bound widths (or, for log-scaled
+#: parameters, this factor squared times the bounds) are refused as absurd
+ABSURD_FACTOR = 10.0
+
+
+def evidence_from(context=None, evidence=None) -> dict:
+    """The evidence handed to an effect: ``evidence``, else ``context['evidence']``, else the
+    evidence keys found in ``context`` itself (``{}`` when there is none).
+
+    Values of :data:`EVIDENCE_KEYS` are converted to float arrays (lists) or floats;
+    ``t_free`` is accepted for ``free_decay_start_s``.
+    """
+    src = evidence
+    if src is None and isinstance(context, Mapping):
+        src = context.get("evidence")
+        if src is None:
+            src = {k: context[k] for k in (*EVIDENCE_KEYS, "t_free") if k in context}
+    if not src:
+        return {}
+    if not isinstance(src, Mapping):
+        raise ValueError(f"evidence must be a mapping with keys among {sorted(EVIDENCE_KEYS)}, "
+                         f"got {type(src).__name__}")
+    out = {}
+    for k, v in src.items():
+        key = "free_decay_start_s" if k == "t_free" else k
+        if key in ("free_decay_frequencies_hz", "free_decay_damping"):
+            arr = np.atleast_1d(np.asarray(v, dtype=float)).ravel()
+            out[key] = arr
+        elif key in EVIDENCE_KEYS:
+            if v is None:
+                continue
+            out[key] = float(v)
+        else:
+            out[key] = v
+    return out
 
 
 @dataclass(frozen=True)
@@ -80,6 +124,13 @@ class Parameter:
         if self.log and self.low <= 0:
             raise ValueError(f"parameter {self.name!r}: a log-scaled parameter needs low > 0")
 
+    def plausible_range(self) -> tuple[float, float]:
+        """The values accepted at all (beyond them a value is absurd, not a fit)."""
+        if self.log:
+            return self.low / ABSURD_FACTOR ** 2, self.high * ABSURD_FACTOR ** 2
+        w = self.high - self.low
+        return self.low - ABSURD_FACTOR * w, self.high + ABSURD_FACTOR * w
+
     def to_dict(self) -> dict:
         return {"name": self.name, "low": self.low, "high": self.high, "start": self.start,
                 "units": self.units, "description": self.description, "log": self.log,
@@ -134,13 +185,63 @@ class Effect:
     def parameter_names(self) -> tuple[str, ...]:
         return tuple(p.name for p in self.parameters)
 
-    def parameters_for(self, model, comparison=None, context=None) -> tuple:
-        """The parameters to fit for this model and residual (default :attr:`parameters`).
+    def parameters_for(self, model, comparison=None, context=None, evidence=None) -> tuple:
+        """The parameters to fit for this model and residual (default :attr:`parameters`,
+        their starts taken from :meth:`start_from` when there is evidence).
 
-        Effects whose bounds depend on the data (a missing mode's frequency)
-        override this.
+        Effects whose bounds depend on the data (a missing mode's frequency, the number
+        of modes) override this.
+
+        Parameters
+        ----------
+        model : PassageModel
+        comparison : oma.compare.Comparison, optional
+        context : mapping, optional
+            May carry the evidence (``context['evidence']`` or its keys, see
+            :func:`evidence_from`).
+        evidence : mapping, optional
+            Measured facts other steps found (:data:`EVIDENCE_KEYS`: free-decay
+            frequencies, damping, start time).
         """
-        return self.parameters
+        ev = evidence_from(context, evidence)
+        if not ev:
+            return self.parameters
+        return self._with_starts(self.parameters, self.start_from(model, ev))
+
+    def start_from(self, model, evidence=None) -> dict:
+        """Start values ``{name: value}`` of the fit from the evidence (default: each
+        parameter's start; effects that can read their value from the evidence override
+        this).  Values are kept within the bounds."""
+        return {p.name: p.start for p in self.parameters}
+
+    @staticmethod
+    def _with_starts(parameters, starts) -> tuple:
+        from dataclasses import replace as _replace
+
+        out = []
+        for p in parameters:
+            v = starts.get(p.name, p.start)
+            v = float(min(p.high, max(p.low, v))) if np.isfinite(v) else p.start
+            out.append(_replace(p, start=v))
+        return tuple(out)
+
+    def describe(self, params, model=None) -> str:
+        """The fitted values in plain words with units (each effect says which way they go).
+
+        Parameters
+        ----------
+        params : mapping or sequence
+            The effect's parameter values (as for :meth:`apply`).
+        model : PassageModel, optional
+            Lets an effect quote the model's values (frequencies, speed).
+        """
+        parameters = self.parameters if model is None else self.parameters_for(model)
+        vals = self.as_dict(params, parameters)
+        if not vals:
+            return self.description
+        return "; ".join(f"{p.description or p.name} = {vals[p.name]:.4g}"
+                         + ("" if p.units in ("-", "") else f" {p.units}")
+                         for p in parameters if p.name in vals)
 
     def configure(self, model, comparison=None, context=None) -> "Effect":
         """This effect tuned to the data before its fit (default: unchanged).
@@ -171,6 +272,12 @@ class Effect:
             v = out[p.name]
             if not np.isfinite(v):
                 raise ValueError(f"effect {self.name!r}: parameter {p.name}={v} must be finite")
+            lo, hi = p.plausible_range()
+            if not lo <= v <= hi:
+                raise ValueError(f"effect {self.name!r}: parameter {p.name}={v:g} is far outside "
+                                 f"its bounds [{p.low:g}, {p.high:g}] {p.units} (values beyond "
+                                 f"{lo:g} .. {hi:g} are refused as implausible); give a value "
+                                 "within or near the bounds")
         return out
 
     def departs(self, values, parameters=None) -> bool:
@@ -198,9 +305,16 @@ class Effect:
         """How strongly the residual looks like what this effect's absence leaves, in [0, 1]."""
         raise NotImplementedError
 
-    def evidence(self, comparison, context=None) -> str:
-        """Plain words: what in the residual points at this effect."""
-        return self.description
+    def evidence(self, comparison, context=None, params=None) -> str:
+        """Plain words: what in the residual points at this effect; with the fitted
+        ``params``, followed by :meth:`describe` of them (the direction words of both
+        come from the same numbers)."""
+        return self._with_fit(self.description, params)
+
+    def _with_fit(self, text: str, params, model=None) -> str:
+        if params is None:
+            return text
+        return f"{text}; fitted: {self.describe(params, model)}"
 
     @property
     def judged_on(self) -> tuple[str, str]:

@@ -46,7 +46,7 @@ class LoadEccentricity(Effect):
                             "extra distance of the wheels from the centreline, on the side "
                             "of the baseline track", null=0.0, tolerance=0.1),)
 
-    def parameters_for(self, model, comparison=None, context=None):
+    def parameters_for(self, model, comparison=None, context=None, evidence=None):
         lo, hi = model.bridge.width
         half = max(abs(lo), abs(hi), 0.5)
         return (Parameter("eccentricity", -half, half, 0.0, "m",
@@ -61,8 +61,22 @@ class LoadEccentricity(Effect):
     def signature(self, comparison, context=None) -> float:
         return clip01((antisymmetric_share(comparison) - 0.2) / 0.5)
 
-    def evidence(self, comparison, context=None) -> str:
+    def evidence(self, comparison, context=None, params=None) -> str:
         a = antisymmetric_share(comparison)
-        return (f"{100 * a:.0f} % of the residual energy is antisymmetric across the deck "
+        text = (f"{100 * a:.0f} % of the residual energy is antisymmetric across the deck "
                 "(opposite sign on its two sides): torsion is excited in the measurement, "
                 "as by wheels off the centreline")
+        return self._with_fit(text, params)
+
+    def describe(self, params, model=None) -> str:
+        vals = self.as_dict(params, self.parameters_for(model) if model is not None else
+                            (Parameter("eccentricity", -1e3, 1e3, 0.0, "m"),))
+        e = vals["eccentricity"]
+        if abs(e) < 5e-4:
+            return "the wheels run where the model puts them (eccentricity 0 m)"
+        word = "further from" if e > 0 else "closer to"
+        text = f"the wheels run {abs(e):.2f} m {word} the deck centreline than the model assumes"
+        if model is not None:
+            side = 1.0 if model.track_y >= 0 else -1.0
+            text += f" (y = {model.track_y:.2f} m -> {model.track_y + side * e:.2f} m)"
+        return text

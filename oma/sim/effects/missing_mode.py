@@ -146,11 +146,19 @@ class MissingMode(Effect):
             return 0.0
         return clip01(peak["share"] / 0.3)
 
-    def evidence(self, comparison, context=None) -> str:
+    def evidence(self, comparison, context=None, params=None) -> str:
         peak = unexplained_peak(comparison)
         if peak is None:
-            return "no spectral peak of the measurement is left unexplained by the modes"
-        return (f"the measured spectrum has a peak at {peak['frequency_hz']:.2f} Hz, "
-                f"{peak['excess']:.0f} x the simulated power there and far from every "
-                f"modelled mode; it holds {100 * peak['share']:.0f} % of the residual energy: "
-                "the modal set lacks a mode")
+            return self._with_fit("no spectral peak of the measurement is left unexplained by "
+                                  "the modes", params)
+        return self._with_fit(f"the measured spectrum has a peak at {peak['frequency_hz']:.2f} Hz, "
+                              f"{peak['excess']:.0f} x the simulated power there and far from every "
+                              f"modelled mode; it holds {100 * peak['share']:.0f} % of the residual "
+                              "energy: the modal set lacks a mode", params)
+
+    def describe(self, params, model=None) -> str:
+        p = self.as_dict(params)
+        kind = "torsion" if self.torsion else "bending"
+        return (f"a {kind} mode at {p['frequency_hz']:.2f} Hz (shape sin({self.sine_term} pi x / L)"
+                f", damping {100 * self.damping_ratio:.1f} %) with {p['participation']:.2f} x the "
+                "participation of the mass rule")

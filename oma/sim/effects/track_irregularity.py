@@ -85,9 +85,14 @@ class TrackIrregularity(NeedsVehicles, Effect):
         share, ratio = _high_band_excess(comparison, "forced")
         return clip01(share * 1.5) * clip01((ratio - 1.0) / 0.5)
 
-    def evidence(self, comparison, context=None) -> str:
+    def describe(self, params, model=None) -> str:
+        s = self.as_dict(params)["scale"]
+        return (f"a random rail profile {s:.2f} x the {self.kind.replace('_', ' ')} "
+                "interference spectrum (" + ("rougher" if s > 1 else "smoother") + " than it)")
+
+    def evidence(self, comparison, context=None, params=None) -> str:
         share, ratio = _high_band_excess(comparison, "forced")
-        return (f"while the train is on the bridge the measurement holds {ratio:.1f} x the "
+        return self._with_fit(f"while the train is on the bridge the measurement holds {ratio:.1f} x the "
                 f"simulated RMS above the first mode ({100 * share:.0f} % of the residual "
                 "energy), broadband and not locked in time: random dynamic wheel forces from "
-                "track irregularities")
+                "track irregularities", params)

@@ -50,8 +50,11 @@ class VehicleDynamics(NeedsVehicles, Effect):
             return 0.0
         return clip01(forced * (1.0 - explained) * (1.0 - 0.5 * dtw_gain(comparison, "forced")))
 
-    def evidence(self, comparison, context=None) -> str:
+    def describe(self, params, model=None) -> str:
+        return "the vehicles' own inertia and suspensions, strongly coupled to the deck"
+
+    def evidence(self, comparison, context=None, params=None) -> str:
         forced = residual_share(comparison, phase="forced")
-        return (f"{100 * forced:.0f} % of the residual energy lies while the train is on the "
+        return self._with_fit(f"{100 * forced:.0f} % of the residual energy lies while the train is on the "
                 "bridge and it is not a mere scale: the forces the vehicles put on the deck "
-                "differ from constant axle loads (inertia and suspension)")
+                "differ from constant axle loads (inertia and suspension)", params)
