@@ -41,6 +41,10 @@ __all__ = ["OutputError", "resolve_outputs", "atomic_path", "atomic_write_bytes"
 MANIFEST_NAME = ".oma-manifest.json"
 LOCK_NAME = ".oma-lock"
 
+#: report folders this process holds now: real path -> the outermost ReportFolder
+_HELD: dict = {}
+_HELD_LOCK = __import__("threading").Lock()
+
 
 class OutputError(ValueError):
     """An output path that cannot or must not be written (names the path and the fix)."""
@@ -345,6 +349,8 @@ class ReportFolder:
         self.written: dict[str, None] = {}
         self._previous: dict[str, dict] = {}
         self._locked = False
+        self._outer = None
+        self.stale_kept: list = []
 
     # -- lock
     def _lock_path(self) -> Path:
@@ -389,6 +395,17 @@ class ReportFolder:
 
     # -- context
     def __enter__(self) -> "ReportFolder":
+        import time as _time
+
+        self._t_enter = _time.time() - 1.0  # file systems with coarse time stamps
+        key = os.path.realpath(self.root)
+        with _HELD_LOCK:
+            outer = _HELD.get(key)
+        if outer is not None:
+            # nested in this process (a command wraps a library writer that also owns the
+            # folder): share the outer run's lock and manifest
+            self._outer = outer
+            return self
         if self.root.exists() and not self.root.is_dir():
             raise OutputError(f"{self.root} is a file where a report folder is expected; give a "
                               "folder name (it is created if missing)")
@@ -413,9 +430,17 @@ class ReportFolder:
         except BaseException:
             self._release()
             raise
+        with _HELD_LOCK:
+            _HELD[key] = self
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
+        if self._outer is not None:
+            self._outer.written.update(self.written)
+            self._outer = None
+            return
+        with _HELD_LOCK:
+            _HELD.pop(os.path.realpath(self.root), None)
         try:
             if exc_type is None:
                 self._remove_stale()
@@ -502,6 +527,22 @@ class ReportFolder:
     def register(self, path) -> None:
         """Record a file written inside the folder by other code as one of oma's files."""
         self.written[self._name(path)] = None
+
+    def register_changed(self, since: float | None = None) -> list:
+        """Record every file in the folder changed since ``since`` (default: entry) as oma's.
+
+        For library writers that take a folder and write into it themselves.
+        Returns the names registered.
+        """
+        t = self._t_enter if since is None else since
+        names = []
+        for p in self.root.rglob("*"):
+            if p.is_file() and p.name not in (LOCK_NAME, MANIFEST_NAME) \
+                    and not p.name.startswith(".oma-probe-") and p.stat().st_mtime >= t:
+                names.append(self._name(p.relative_to(self.root)))
+        for n in names:
+            self.written[n] = None
+        return names
 
     @contextmanager
     def atomic(self, name):
