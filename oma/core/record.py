@@ -56,6 +56,10 @@ class Record:
         Carried along, never interpreted.
     provenance : sequence of mapping, optional
         Processing steps applied so far (filters, decimation, ...), oldest first.
+    copy : bool, optional
+        Default True: ``data`` is copied.  False takes over a C-contiguous
+        float64 array without a copy (readers of large files); the caller must
+        not change it afterwards.
 
     Examples
     --------
@@ -69,8 +73,13 @@ class Record:
                  "_meta", "_provenance", "_quality")
 
     def __init__(self, data, fs, channels=None, *, units=None, positions=None, directions=None,
-                 t0=None, meta: Mapping | None = None, provenance: Sequence[Mapping] = ()):
-        arr = np.array(data, dtype=np.float64, copy=True)
+                 t0=None, meta: Mapping | None = None, provenance: Sequence[Mapping] = (),
+                 copy: bool = True):
+        if not copy and isinstance(data, np.ndarray) and data.dtype == np.float64 \
+                and data.flags.c_contiguous:
+            arr = data  # taken over as it is: the caller gives it up
+        else:
+            arr = np.array(data, dtype=np.float64, copy=True)
         if arr.ndim == 1:
             arr = arr[None, :]
         if arr.ndim != 2:

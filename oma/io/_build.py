@@ -77,6 +77,13 @@ class Raw:
         File line number (1-based) of each sample, for messages (text files).
     meta : dict
         Anything else worth carrying.
+    time_unit_stated : bool
+        False when a text time column states no unit (then a rate below 1 Hz is
+        refused: the column is likely in ms).
+    time_resolution : float or None
+        Resolution of the written time stamps, s (a step may deviate by it).
+    time_guessed : bool
+        The time column was recognised by its values, not by its name.
     """
 
     path: str
@@ -91,6 +98,9 @@ class Raw:
     directions: list | None = None
     lines: np.ndarray | None = None
     meta: dict = field(default_factory=dict)
+    time_unit_stated: bool = True
+    time_resolution: float | None = None
+    time_guessed: bool = False
 
 
 def _where(raw: Raw, i: int) -> str:
@@ -164,7 +174,10 @@ def _check_time(raw: Raw, t: np.ndarray, n: int):
                         f"(t = {float(t[i])!r} s after t = {float(t[i - 1])!r} s); sort the rows by time and "
                         "remove duplicates", raw.path)
     step = float(np.median(d))
-    off = np.flatnonzero(np.abs(d - step) > TIME_TOLERANCE * step)
+    tol = TIME_TOLERANCE * step
+    if raw.time_resolution is not None:
+        tol = max(tol, 1.01 * float(raw.time_resolution))
+    off = np.flatnonzero(np.abs(d - step) > tol)
     if off.size:
         return 1.0 / step, False, (step, int(off[0]) + 1, float(d[off[0]]))
     fs = (n - 1) / float(t[-1] - t[0])
@@ -197,6 +210,8 @@ def finish(raw: Raw, *, fs=None, channels=None, units=None, sensitivity=None, la
     """Check the columns of ``raw``, apply the common options and build the Record."""
     path = raw.path
     names = [str(n) for n in raw.names]
+    block = raw.columns if isinstance(raw.columns, np.ndarray) and raw.columns.ndim == 2 \
+        and raw.columns.dtype == np.float64 else None  # a reader's own array: no copy
     cols = list(raw.columns)
     if not cols:
         raise ReadError("the file holds no channels (no data columns found)", path)
@@ -237,6 +252,7 @@ def finish(raw: Raw, *, fs=None, channels=None, units=None, sensitivity=None, la
             raise ReadError(f"channels {missing} are not in the file; its channels are {names}",
                             path)
         rows = [seen[c] for c in want]
+        block = None
         names = want
         cols = [cols[r] for r in rows]
         file_units = [file_units[r] for r in rows]
@@ -261,12 +277,19 @@ def finish(raw: Raw, *, fs=None, channels=None, units=None, sensitivity=None, la
                 raise ReadError(f"the file states a sampling rate fs={raw.fs!r}, which is not > 0 Hz; "
                                 "pass the right rate with fs=<Hz>", path)
             file_fs = None
-    data = np.vstack([np.asarray(c, dtype=np.float64) for c in cols])
+    if block is not None:
+        data = np.ascontiguousarray(block)
+    else:
+        data = np.vstack([np.asarray(c, dtype=np.float64) for c in cols])
+    del cols, block
     rec_t0 = raw.t0
     step_info = None
     if raw.time is not None:
         t = np.asarray(raw.time, dtype=np.float64)
         t_fs, uniform, info = _check_time(raw, t, n)
+        guessed = (" (the first column was taken as the time column because its first values "
+                   "increase uniformly; pass time_column=False if it is a channel)"
+                   if raw.time_guessed else "")
         if not uniform:
             step, i, d = info
             if not resample:
@@ -274,12 +297,23 @@ def finish(raw: Raw, *, fs=None, channels=None, units=None, sensitivity=None, la
                     f"time stamps are not uniform: the step before {_where(raw, i)} is {d:.6g} s, "
                     f"the median step is {step:.6g} s (tolerance {TIME_TOLERANCE:.0%}); pass "
                     f"resample=True to interpolate linearly onto a uniform grid at "
-                    f"{1 / step:.6g} Hz (or at fs=<Hz>)", path)
+                    f"{1 / step:.6g} Hz (or at fs=<Hz>){guessed}", path)
             step_info = t
+        confirmed = any(v is not None and t_fs is not None and math.isclose(t_fs, v, rel_tol=1e-3)
+                        for v in (user_fs, file_fs))
+        if t_fs is not None and t_fs < 1.0 and not raw.time_unit_stated and not confirmed:
+            raise ReadError(
+                f"the time column states no unit and its step of {1 / t_fs:.6g} gives a sampling "
+                f"rate of {t_fs:.6g} Hz if it is in seconds, below 1 Hz: the times are likely in "
+                f"ms (that would be {1e3 * t_fs:.6g} Hz); state the unit in the header (e.g. "
+                f"'time [ms]') or pass time_unit='ms' (or time_unit='s' if they are seconds)"
+                f"{guessed}", path)
         if t_fs is not None and uniform:
             if user_fs is not None and not math.isclose(t_fs, user_fs, rel_tol=1e-3):
+                unit = (" (if the time column is in ms, pass time_unit='ms')"
+                        if math.isclose(1e3 * t_fs, user_fs, rel_tol=1e-3) else "")
                 raise ReadError(f"the time column gives fs = {t_fs:.9g} Hz but fs={user_fs:g} was "
-                                "passed; drop fs= or fix the time column", path)
+                                f"passed; drop fs= or fix the time column{unit}", path)
             if file_fs is not None and not math.isclose(t_fs, file_fs, rel_tol=1e-3):
                 raise ReadError(f"the time column gives fs = {t_fs:.9g} Hz but the file states "
                                 f"fs = {file_fs:g} Hz; fix one of them", path)
@@ -297,6 +331,11 @@ def finish(raw: Raw, *, fs=None, channels=None, units=None, sensitivity=None, la
                             "drop fs= to use the file's rate", path)
         rate = user_fs or file_fs
     if rate is None:
+        if raw.meta.get("index_column"):
+            raise ReadError(f"no sampling rate: the first column ({raw.meta['index_column']!r}) "
+                            "counts samples (0, 1, 2, ...) and the file states no fs; pass "
+                            "fs=<Hz>, e.g. read(path, fs=40.0), or time_unit='ms' if that column "
+                            "is the time in ms", path)
         raise ReadError("no sampling rate: the file has no time column and states no fs; pass "
                         "fs=<Hz>, e.g. read(path, fs=40.0)", path)
 
@@ -320,6 +359,11 @@ def finish(raw: Raw, *, fs=None, channels=None, units=None, sensitivity=None, la
     lay_units = [None] * len(names)
     lay_sens = [None] * len(names)
     if layout is not None:
+        if not any(layout.get(nm) is not None for nm in names):
+            raise ReadError(f"the sensor layout matches no channel of the file: it names "
+                            f"{list(layout.names)[:12]}, the file's channels are {names[:12]}; "
+                            "rename the sensors of the layout or the columns of the file (or pass "
+                            "channels= to pick channels)", path)
         for i, nm in enumerate(names):
             s = layout.get(nm)
             if s is not None:
@@ -380,7 +424,8 @@ def finish(raw: Raw, *, fs=None, channels=None, units=None, sensitivity=None, la
                 directions[i] = s.direction
     try:
         rec = Record(data, rate, names, units=si_units, positions=positions,
-                     directions=directions, t0=rec_t0, meta=meta, provenance=provenance)
+                     directions=directions, t0=rec_t0, meta=meta, provenance=provenance,
+                     copy=False)
     except ValueError as exc:
         raise ReadError(str(exc), path) from None
     level = _caller_level()

@@ -174,8 +174,13 @@ def read(path, format=None, **options):
                    "the file", p)
     try:
         return reader(p, **options)
-    except (ReadError, ImportError, MemoryError):
+    except (ReadError, ImportError):
         raise
+    except MemoryError:
+        raise ReadError("there is not enough memory to read this file; read fewer channels "
+                        "(channels=[...]), lower the read limit (max_bytes=, or the environment "
+                        "variable OMA_MAX_READ_BYTES) to be refused early, or cut the record",
+                        p) from None
     except ValueError as exc:
         raise ReadError(str(exc), p) from exc
     except Exception as exc:  # a library choked on a malformed file

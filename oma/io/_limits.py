@@ -86,18 +86,14 @@ def check_size(nbytes: float, limit: int, what: str, path) -> None:
 
 
 def hint(name: str, value=None) -> str:
-    """``hint('fill_gaps', 3)`` -> ``"fill_gaps=3 (--fill-gaps 3)"``: the option in both forms.
+    """``hint('fill_gaps', 3)`` -> ``"fill_gaps=3"``: an option of :func:`oma.io.read` as advice.
 
-    ``value=True`` gives a flag (``resample=True (--resample)``); a string value is
-    quoted in the Python form.
+    Messages name options in the keyword form of :func:`oma.io.read`; the command
+    line rewrites them to its flags (``fill_gaps=3`` -> ``--fill-gaps 3``).
+    ``value=True`` gives ``resample=True``; a string value is quoted.
     """
-    flag = "--" + name.replace("_", "-")
-    if value is True:
-        return f"{name}=True ({flag})"
     if value is None:
-        return f"{name}= ({flag})"
-    py = repr(value) if isinstance(value, str) and not value.startswith("<") else str(value)
-    cli = str(value)
-    if isinstance(value, (list, tuple)):
-        py, cli = repr(list(value)), ",".join(str(v) for v in value)
-    return f"{name}={py} ({flag} {cli})"
+        return f"{name}=<value>"
+    if isinstance(value, str) and not value.startswith("<"):
+        return f"{name}={value!r}"
+    return f"{name}={value}"

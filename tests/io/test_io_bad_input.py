@@ -220,7 +220,7 @@ def test_truncated_gzip(tmp_path):
     p = tmp_path / "r.csv.gz"
     data = gzip.compress(GOOD.encode() * 50)
     p.write_bytes(data[: len(data) // 2])
-    with pytest.raises(ReadError, match="not a complete gzip file"):
+    with pytest.raises(ReadError, match="the gzip stream is not complete.*truncated"):
         read(p)
 
 
