@@ -22,8 +22,29 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+def _probe(addr: str, timeout: float) -> None:
+    """Fail at once when nothing listens at a tcp:// address (refused, unknown host)."""
+    import socket
+    from urllib.parse import urlsplit
+
+    if "://" not in addr:
+        addr_ = "tcp://" + addr
+    else:
+        addr_ = addr
+    u = urlsplit(addr_)
+    if u.scheme not in ("tcp", "tls") or not u.hostname:
+        return
+    try:
+        with socket.create_connection((u.hostname, u.port or 8786), timeout=timeout):
+            pass
+    except OSError as exc:
+        raise SchedulerUnreachable(
+            f"the Dask scheduler at {addr} cannot be reached ({exc.strerror or exc}); start it "
+            "(dask scheduler) or check the address") from None
+
+
 @contextmanager
-def dask_client(scheduler=None, workers=None, *, connect_timeout: float = 5.0):
+def dask_client(scheduler=None, workers=None, *, connect_timeout: float = 3.0):
     """A ``distributed.Client``: to ``scheduler``, or to a new local cluster.
 
     Parameters
@@ -55,6 +76,7 @@ def dask_client(scheduler=None, workers=None, *, connect_timeout: float = 5.0):
         client = Client(cluster)
     else:
         addr = str(scheduler)
+        _probe(addr, connect_timeout)
         try:
             client = Client(addr, timeout=f"{connect_timeout}s")
         except (OSError, TimeoutError) as exc:

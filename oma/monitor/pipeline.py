@@ -125,20 +125,20 @@ def _parse_time(value, name):
 
 
 def _check_outputs(out: Path, inputs: list[Path]) -> None:
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"out={str(out)!r} is a file; give a folder for the results")
     taken = {str(p.resolve()): p for p in inputs}
     targets = [out] + [out / n for n in OUTPUT_FILES] + [out / PARTS]
     for t in targets:
         if str(t.resolve()) in taken:
             raise ValueError(f"out={str(out)!r}: the output {t} is one of the inputs; choose "
                              "another output folder")
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"out={str(out)!r} is a file; give a folder for the results")
 
 
 def run(records, out=None, temperature=None, train_records=None, train_until=None,
         scheduler=None, workers=None, method: str = "ssi-cov", resume: bool = False, *,
         identify_options=None, read_options=None, progress=None, report: bool = True,
-        alpha: float = 0.01, persistence=(3, 4), connect_timeout: float = 5.0,
+        alpha: float = 0.01, persistence=(3, 4), connect_timeout: float = 3.0,
         tracking_options=None) -> MonitorResult:
     """Monitor a bridge over many records: modes per record, tracks, environment, alarms.
 
