@@ -37,10 +37,17 @@ from ..core import Record, SensorLayout
 from . import _kernels
 from ._assembly import assemble_train, newmark_blocks
 from .bridge import BridgeModel
+from .limits import MAX_STATE_VALUES, MAX_SWEEP_STEPS, MAX_SPEED
 from .model import PassageModel
 
 __all__ = ["simulate", "SimulationResult", "sweep", "SweepResult", "resonance_speeds",
-           "characteristic_spacing", "time_step"]
+           "characteristic_spacing", "time_step", "simulation_size", "sweep_size"]
+
+#: seconds per (time step x mode x (1 + output points)) of the sweep kernel on one core
+#: (measured by benchmarks/bench_sim.py; used for the run-time estimate only)
+SWEEP_SECONDS_PER_UNIT = 4e-9
+#: a sweep estimated to take longer than this (s) reports its progress
+PROGRESS_SECONDS = 2.0
 
 #: steps per period of the highest mode kept: the coarsest dt accepted
 STEPS_PER_PERIOD = 10
@@ -456,6 +463,15 @@ def simulate(model: PassageModel, *, fs: float, duration: float, sensors,
     if n_out < 2:
         raise ValueError(f"duration={duration!r} s at fs={fs!r} Hz gives fewer than 2 samples")
     n_steps = n_skip + (n_out - 1) * k
+    n_values = simulation_size(n_steps, n_out, bridge.n_modes, len(names), vs.n_axles,
+                               vs.n_internal if coupled else 0,
+                               profiles=coupled and profiles, store_states=store_states)
+    if n_values > MAX_STATE_VALUES:
+        raise ValueError(
+            f"duration={duration:g} s at fs={fs:g} Hz with dt={dt:.3g} s ({n_steps} steps, "
+            f"{bridge.n_modes} modes, {len(names)} sensors) needs about {n_values:.3g} state values "
+            f"({8 * n_values / 2 ** 30:.1f} GiB), above the limit of {MAX_STATE_VALUES:.3g}; "
+            "simulate a shorter duration, a lower fs, or fewer modes")
     t = (np.arange(n_steps + 1) - n_skip) * dt
     s, sd, sdd = model.kinematics(t)
     sign = 1.0 if model.direction == "x+" else -1.0
@@ -546,9 +562,10 @@ def simulate(model: PassageModel, *, fs: float, duration: float, sensors,
     else:
         Phi = bridge.output_matrix(xy)
         data = _mm(Phi, (out_a if quantity == "acceleration" else out_q).T)
-    if not np.all(np.isfinite(data)):
+    if not (np.all(np.isfinite(data)) and np.all(np.isfinite(out_q))
+            and (not coupled or np.all(np.isfinite(P_out)))):
         raise ValueError("the simulation diverged (non-finite response); reduce dt or check the "
-                         "vehicle parameters")
+                         "vehicle parameters and the effect values")
     time = np.arange(n_out) / fs
     positions = np.column_stack([xy, np.where(np.isfinite(zs), zs, 0.0)])
     record = Record(data, fs, names, units="m/s^2" if quantity == "acceleration" else "m",
@@ -567,6 +584,20 @@ def simulate(model: PassageModel, *, fs: float, duration: float, sensors,
                             time=time, modal={"q": out_q.T, "qdot": out_v.T,
                                               "qddot": out_a.T} if keep else None,
                             axle_x=X_out, model=model, dt=dt)
+
+
+def simulation_size(n_steps: int, n_out: int, n_modes: int, n_sensors: int, n_axles: int,
+                    n_vehicle_dofs: int = 0, *, profiles: bool = False,
+                    store_states: bool = True) -> float:
+    """Number of float values :func:`simulate` allocates (8 bytes each), for the size check.
+
+    Kinematics (4 per step), rail profiles under the axles (3 per step and axle), and
+    the outputs: modal states (3 per mode), vehicle states (3 per DOF), contact forces
+    and sensors per output sample.
+    """
+    per_step = 4 + (3 * n_axles if profiles else 0)
+    per_out = 3 * n_modes + n_sensors + ((3 * n_vehicle_dofs + n_axles) if store_states else 0)
+    return float(n_steps + 1) * per_step + float(n_out) * per_out
 
 
 def _interp_rows(tab, x0, dx, x):
@@ -673,9 +704,29 @@ def characteristic_spacing(train, *, min_spacing: float = 5.0) -> float:
     return float((lo + int(np.argmax(seg))) * h)
 
 
+def sweep_size(bridge: BridgeModel, train, speeds, *, n_points: int = 3,
+               free_decay: float = 1.0, dt: float | None = None) -> dict:
+    """The work of a :func:`sweep` before it runs: steps and an estimate of the run time.
+
+    Returns
+    -------
+    dict
+        'steps' (time steps over all speeds), 'seconds' (estimate on one core), 'dt' (s).
+    """
+    speeds = np.atleast_1d(np.asarray(speeds, float))
+    fmax = bridge.max_frequency
+    dt = 1.0 / (SWEEP_STEPS_PER_PERIOD * fmax) if dt is None else float(dt)
+    length = float(getattr(train, "length", 0.0))
+    with np.errstate(divide="ignore"):
+        steps = float(np.sum(np.ceil(((bridge.span + length) / speeds + free_decay) / dt)))
+    seconds = steps * bridge.n_modes * (1 + 2 * n_points) * SWEEP_SECONDS_PER_UNIT
+    return {"steps": steps, "seconds": seconds, "dt": dt}
+
+
 def sweep(bridge: BridgeModel, train, speeds, *, points=None, track_y: float = 0.0,
           load_spread=None, free_decay: float = 1.0, dt: float | None = None,
-          beta: float = 0.25, gamma: float = 0.5, axle_load_scale: float = 1.0) -> SweepResult:
+          beta: float = 0.25, gamma: float = 0.5, axle_load_scale: float = 1.0,
+          progress=None, max_steps: float = MAX_SWEEP_STEPS) -> SweepResult:
     """Maximum deck acceleration and displacement of a moving-force train for many speeds.
 
     Parameters
@@ -697,14 +748,29 @@ def sweep(bridge: BridgeModel, train, speeds, *, points=None, track_y: float = 0
         Default ``1 / (20 f_max)`` (refused when coarser than ``1 / (10 f_max)``).
     beta, gamma : float
         Newmark parameters.
+    progress : callable, optional
+        Called with a line of text (speeds done, seconds left) about every 5 % of a sweep
+        whose estimated run time exceeds ``PROGRESS_SECONDS`` (2 s), and at its start.
+    max_steps : float, optional
+        Refuse sweeps of more time steps over all speeds than this (default 5e9, about an
+        hour on one core), before any work.
 
     Returns
     -------
     SweepResult
+
+    Raises
+    ------
+    ValueError
+        Speeds not in ``(0, 150]`` m/s, a too coarse ``dt``, or a sweep above ``max_steps``
+        (the message gives the estimated run time).
     """
     speeds = np.atleast_1d(np.asarray(speeds, float))
     if speeds.size == 0 or np.any(~np.isfinite(speeds)) or np.any(speeds <= 0):
         raise ValueError("speeds must be finite and > 0 m/s")
+    if np.any(speeds > MAX_SPEED):
+        raise ValueError(f"speeds up to {speeds.max():g} m/s: the limit is {MAX_SPEED:g} m/s "
+                         f"({3.6 * MAX_SPEED:.0f} km/h); give speeds in m/s (km/h / 3.6)")
     if points is None:
         y0 = bridge.decks[0][1]
         if len(bridge.spans) == 1:
@@ -725,15 +791,49 @@ def sweep(bridge: BridgeModel, train, speeds, *, points=None, track_y: float = 0
         if dt > 1.0 / (STEPS_PER_PERIOD * fmax) * (1 + 1e-9):
             raise ValueError(f"dt={dt:g} s is too coarse: the rule is dt <= 1/({STEPS_PER_PERIOD} "
                              f"f_max) = {1 / (STEPS_PER_PERIOD * fmax):g} s")
-    tab, tab1, tab2, x0, dx = shape_table(bridge, track_y, load_spread)
-    F, g0, ds = _train_force_table(tab, x0, dx, bridge.span, 1.0, 0.0, vs)
+    free_decay = float(free_decay)
+    if not (math.isfinite(free_decay) and free_decay >= 0):
+        raise ValueError(f"free_decay={free_decay!r} must be >= 0 s")
     length = -vs.axle_offset.min()
     n_steps = np.ceil(((bridge.span + length) / speeds + free_decay) / dt).astype(np.int64)
+    size = sweep_size(bridge, train, speeds, n_points=len(names), free_decay=free_decay, dt=dt)
+    if size["steps"] > max_steps:
+        raise ValueError(
+            f"the sweep over {speeds.size} speeds ({speeds.min():g} .. {speeds.max():g} m/s) needs "
+            f"{size['steps']:.3g} time steps of {dt:.3g} s, above the limit of {max_steps:.3g} "
+            f"(estimated {size['seconds'] / 3600:.1f} h on one core); sweep fewer speeds (a larger "
+            "step), or keep fewer modes")
+    tab, tab1, tab2, x0, dx = shape_table(bridge, track_y, load_spread)
+    F, g0, ds = _train_force_table(tab, x0, dx, bridge.span, 1.0, 0.0, vs)
     Phi = np.ascontiguousarray(bridge.output_matrix(xy))
-    max_a, max_d = _kernels.moving_force_sweep(F, g0, ds, np.ascontiguousarray(speeds), n_steps, dt,
-                                               beta, gamma, np.ascontiguousarray(bridge.modal_mass),
-                                               np.ascontiguousarray(bridge.omega),
-                                               np.ascontiguousarray(bridge.damping_ratio), Phi)
+    args = (beta, gamma, np.ascontiguousarray(bridge.modal_mass),
+            np.ascontiguousarray(bridge.omega), np.ascontiguousarray(bridge.damping_ratio), Phi)
+    if progress is None or size["seconds"] < PROGRESS_SECONDS:
+        max_a, max_d = _kernels.moving_force_sweep(F, g0, ds, np.ascontiguousarray(speeds),
+                                                   n_steps, dt, *args)
+    else:
+        import time
+
+        progress(f"sweep: {speeds.size} speeds, {size['steps']:.3g} time steps, about "
+                 f"{size['seconds']:.0f} s on one core")
+        n_chunks = min(20, speeds.size)
+        bounds = np.linspace(0, speeds.size, n_chunks + 1).astype(int)
+        max_a = np.zeros((speeds.size, len(names)))
+        max_d = np.zeros((speeds.size, len(names)))
+        t0 = time.perf_counter()
+        done_steps = 0.0
+        for c0, c1 in zip(bounds[:-1], bounds[1:]):
+            if c1 <= c0:
+                continue
+            a_c, d_c = _kernels.moving_force_sweep(F, g0, ds, np.ascontiguousarray(speeds[c0:c1]),
+                                                   np.ascontiguousarray(n_steps[c0:c1]), dt, *args)
+            max_a[c0:c1], max_d[c0:c1] = a_c, d_c
+            done_steps += float(n_steps[c0:c1].sum())
+            el = time.perf_counter() - t0
+            left = el * (size["steps"] - done_steps) / max(done_steps, 1.0)
+            progress(f"sweep: {c1}/{speeds.size} speeds done, {el:.0f} s, about {left:.0f} s left")
+    if not (np.all(np.isfinite(max_a)) and np.all(np.isfinite(max_d))):
+        raise ValueError("the sweep diverged (non-finite response); check the bridge and dt")
     try:
         d = characteristic_spacing(train)
     except ValueError:

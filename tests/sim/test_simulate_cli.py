@@ -28,14 +28,33 @@ def modes_file(tmp_path):
     return ms.save(tmp_path / "modes.json")
 
 
+def _point_load_scenario(tmp_path):
+    """The sample scenario with ``[track] kind = "none"``: the samples are point-load passages
+    (a scenario without [track] spreads the loads over the sleepers)."""
+    import re
+
+    text = SCENARIO.read_text()
+    if "[track]" in text:
+        return SCENARIO
+    text = re.sub(r'file = "([^"]+)"', lambda m: f'file = "{(SAMPLES / m.group(1)).as_posix()}"',
+                  text)
+    # a top-level table must come before the array tables
+    first = text.index("[bridge]")
+    text = text[:first] + '[track]\nkind = "none"\n\n' + text[first:]
+    f = tmp_path / "scenario_point_loads.toml"
+    f.write_text(text)
+    return f
+
+
 @pytest.mark.parametrize("passage", [1, 2])
 def test_simulate_cli_reproduces_the_sample_passage(tmp_path, modes_file, passage, capsys):
     from oma.io import read
 
     out = tmp_path / "sim.csv"
+    scenario = _point_load_scenario(tmp_path)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)  # 3 sensor positions along x for 4 modes
-        rc = main(["simulate", str(SCENARIO), "--passage", str(passage), "--modes", str(modes_file),
+        rc = main(["simulate", str(scenario), "--passage", str(passage), "--modes", str(modes_file),
                    "--out", str(out)])
     assert rc == 0
     assert "wrote" in capsys.readouterr().out
