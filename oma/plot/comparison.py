@@ -11,7 +11,7 @@ _PHASE_COLOURS = {"approach": "0.9", "forced": "#fde8c8", "free": "#dcebf7"}
 
 
 def _axes(ax, n, *, sharex=True):
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
     if ax is not None:
         axes = np.atleast_1d(ax)
@@ -19,8 +19,8 @@ def _axes(ax, n, *, sharex=True):
             raise ValueError(f"ax holds {axes.size} axes for {n} sensors; pass sensor=NAME or "
                              "enough axes")
         return axes.flat[0].figure, axes
-    fig, axes = plt.subplots(n, 1, figsize=(9, 1.9 * n + 0.9), sharex=sharex, squeeze=False,
-                             layout="constrained")
+    fig = Figure(figsize=(9, 1.9 * n + 0.9), layout="constrained")
+    axes = fig.subplots(n, 1, sharex=sharex, squeeze=False)
     return fig, axes[:, 0]
 
 
@@ -138,7 +138,7 @@ def plot_residual_map(residual_map, *, ax=None, annotate=True):
 
     Accepts a ResidualMap or a Comparison.
     """
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
     rmap = getattr(residual_map, "residual_map", residual_map)
     share = rmap.share  # (phases, bands, sensors)
@@ -146,8 +146,8 @@ def plot_residual_map(residual_map, *, ax=None, annotate=True):
     grid = share.transpose(0, 2, 1).reshape(n_p * n_s, n_b)
     labels = [f"{p} / {s}" for p in rmap.phases for s in rmap.sensors]
     if ax is None:
-        fig, ax = plt.subplots(figsize=(1.1 * n_b + 3, 0.32 * len(labels) + 1.6),
-                               layout="constrained")
+        fig = Figure(figsize=(1.1 * n_b + 3, 0.32 * len(labels) + 1.6), layout="constrained")
+        ax = fig.subplots()
     else:
         fig = ax.figure
     im = ax.imshow(grid * 100, aspect="auto", cmap="viridis", vmin=0)

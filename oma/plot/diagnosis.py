@@ -18,13 +18,14 @@ def plot_diagnosis(diagnosis, *, ax=None, n: int | None = None):
     -------
     fig, ax
     """
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
     ranking = list(diagnosis.ranking)[: n or len(diagnosis.ranking)]
     if not ranking:
         raise ValueError("the diagnosis has no candidate to plot")
     if ax is None:
-        fig, ax = plt.subplots(figsize=(8, 0.45 * len(ranking) + 1.6), layout="constrained")
+        fig = Figure(figsize=(8, 0.45 * len(ranking) + 1.6), layout="constrained")
+        ax = fig.subplots()
     else:
         fig = ax.figure
     y = np.arange(len(ranking))[::-1]
@@ -33,11 +34,12 @@ def plot_diagnosis(diagnosis, *, ax=None, n: int | None = None):
         before, after = r.error_before["validation"], r.error_after["validation"]
         rel = after / before if before > 0 else np.nan
         colour = ("C3" if r.effect == diagnosis.verdict else "C0") if r.significant else "0.7"
+        bound = " [fit at a bound]" if getattr(r, "at_bound", ()) else ""
         ax.barh(yi, rel, color=colour, height=0.6)
         need = 1.0 - diagnosis.thresholds[val][r.metric] / before if before > 0 else np.nan
         ax.plot([need, need], [yi - 0.35, yi + 0.35], color="k", ls="--", lw=0.8)
         ax.text(min(rel, 1.9) + 0.02 if np.isfinite(rel) else 0.02, yi,
-                f"{before:.3f} -> {after:.3f} ({r.metric}), score {r.score:.2f}",
+                f"{before:.3f} -> {after:.3f} ({r.metric}), score {r.score:.2f}{bound}",
                 va="center", fontsize=7)
     ax.axvline(1.0, color="0.4", lw=1.0)
     ax.set_yticks(y, [r.effect for r in ranking], fontsize=8)
@@ -53,13 +55,14 @@ def plot_error_history(history, *, ax=None):
 
     Accepts an ErrorHistory or a Diagnosis (its :attr:`history`).
     """
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
     h = getattr(history, "history", history)
     if callable(h) and not hasattr(h, "values"):
         h = h()
     if ax is None:
-        fig, ax = plt.subplots(figsize=(1.4 * len(h.labels) + 3, 3.2), layout="constrained")
+        fig = Figure(figsize=(1.4 * len(h.labels) + 3, 3.2), layout="constrained")
+        ax = fig.subplots()
     else:
         fig = ax.figure
     x = np.arange(len(h.labels))

@@ -21,7 +21,7 @@ def plot_simulation(result, *, channels=None, ax=None):
     -------
     (fig, axes)
     """
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
     rec = result.record
     names = list(rec.channels) if channels is None else (
@@ -31,8 +31,8 @@ def plot_simulation(result, *, channels=None, ax=None):
             raise ValueError(f"channel {c!r} is not in the simulated record; channels are "
                              f"{list(rec.channels)}")
     if ax is None:
-        fig, axes = plt.subplots(len(names), 1, figsize=(9, 1.8 * len(names) + 0.9), sharex=True,
-                                 squeeze=False, layout="constrained")
+        fig = Figure(figsize=(9, 1.8 * len(names) + 0.9), layout="constrained")
+        axes = fig.subplots(len(names), 1, sharex=True, squeeze=False)
         axes = axes[:, 0]
     else:
         axes = np.atleast_1d(ax)
@@ -55,7 +55,7 @@ def plot_simulation(result, *, channels=None, ax=None):
 
 def plot_contact_forces(result, *, axles=None, ax=None):
     """Wheel-rail contact forces (kN) against time, for some axles (default the first four)."""
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
     P = result.contact_forces
     if P is None:
@@ -63,7 +63,8 @@ def plot_contact_forces(result, *, axles=None, ax=None):
                          "simulate with store_states=True")
     idx = list(range(min(4, P.shape[0]))) if axles is None else list(axles)
     if ax is None:
-        fig, ax = plt.subplots(figsize=(9, 3.5), layout="constrained")
+        fig = Figure(figsize=(9, 3.5), layout="constrained")
+        ax = fig.subplots()
     else:
         fig = ax.figure
     for i in idx:
