@@ -10,7 +10,10 @@ from typing import Mapping
 
 import numpy as np
 
-__all__ = ["ModalSet", "mac_matrix"]
+__all__ = ["ModalSet", "mac_matrix", "QUALITY_CLASSES"]
+
+#: Quality classes of an identified mode ('' = not assessed).
+QUALITY_CLASSES = ("certain", "uncertain", "suspect", "")
 
 
 def mac_matrix(phi_a: np.ndarray, phi_b: np.ndarray) -> np.ndarray:
@@ -66,6 +69,19 @@ class ModalSet:
         Number of stable poles behind each mode (0 if not from a stabilisation diagram).
     modal_mass : ndarray, shape (n_modes,) or None
         Modal mass of each shape as stored, kg, when known.
+    mpc : ndarray, shape (n_modes,)
+        Modal phase collinearity of each shape, in [0, 1] (1: a real, normal
+        mode; NaN if unknown).
+    mpd : ndarray, shape (n_modes,)
+        Mean phase deviation of each shape from its best straight line in the
+        complex plane, degrees (0: a real mode; NaN if unknown).
+    quality : tuple of str, one per mode
+        ``'certain'`` (stable over a wide range of model orders and record
+        segments), ``'uncertain'`` (found by only some orders / segments, or
+        with a large spread) or ``'suspect'`` (an estimate known to be
+        unreliable, e.g. FDD half-power damping, or a shape of low MPC);
+        ``''`` when not assessed.  ``meta['quality_reasons']`` (one text per
+        mode) says why, when the identifier gives it.
     method : str
         The identification method or 'analytical'.
     meta : mapping
@@ -84,6 +100,9 @@ class ModalSet:
     modal_mass: np.ndarray | None = None
     method: str = ""
     meta: Mapping = field(default_factory=dict)
+    mpc: np.ndarray | None = None
+    mpd: np.ndarray | None = None
+    quality: tuple[str, ...] | None = None
 
     def __post_init__(self):
         f = np.atleast_1d(np.asarray(self.frequency_hz, dtype=np.float64))
@@ -112,6 +131,17 @@ class ModalSet:
         pos = (np.full((len(channels), 3), np.nan) if self.positions is None
                else np.asarray(self.positions, dtype=np.float64).reshape(len(channels), 3))
         dirs = tuple(self.directions) if self.directions is not None else ("z",) * len(channels)
+        if self.quality is None:
+            qual = ("",) * n
+        else:
+            qual = (self.quality,) * n if isinstance(self.quality, str) else \
+                tuple(str(q) for q in self.quality)
+            if len(qual) != n:
+                raise ValueError(f"ModalSet: {len(qual)} quality classes for {n} modes")
+            bad = [q for q in qual if q not in QUALITY_CLASSES]
+            if bad:
+                raise ValueError(f"ModalSet: quality {bad[0]!r} is not one of "
+                                 f"{list(QUALITY_CLASSES)}")
         order = np.argsort(f, kind="stable")
         mm = None if self.modal_mass is None else opt(self.modal_mass)[order]
         for name, value in (("frequency_hz", f[order]), ("damping_ratio", z[order]),
@@ -120,7 +150,9 @@ class ModalSet:
                             ("frequency_std", opt(self.frequency_std)[order]),
                             ("damping_std", opt(self.damping_std)[order]),
                             ("n_poles", opt(self.n_poles, np.int64, 0)[order]),
-                            ("modal_mass", mm), ("meta", MappingProxyType(dict(self.meta)))):
+                            ("modal_mass", mm), ("meta", MappingProxyType(dict(self.meta))),
+                            ("mpc", opt(self.mpc)[order]), ("mpd", opt(self.mpd)[order]),
+                            ("quality", tuple(qual[i] for i in order))):
             object.__setattr__(self, name, value)
 
     # ---------------------------------------------------------------- basics
@@ -130,6 +162,10 @@ class ModalSet:
 
     def __len__(self) -> int:
         return self.n_modes
+
+    def certain(self) -> "ModalSet":
+        """The modes whose quality is ``'certain'`` (or not assessed)."""
+        return self.select(np.array([q in ("certain", "") for q in self.quality], dtype=bool))
 
     @property
     def omega(self) -> np.ndarray:
@@ -151,21 +187,23 @@ class ModalSet:
         return ModalSet(self.frequency_hz, self.damping_ratio, self.shapes[rows],
                         [self.channels[r] for r in rows], self.positions[rows],
                         [self.directions[r] for r in rows], self.frequency_std,
-                        self.damping_std, self.n_poles, self.modal_mass, self.method, self.meta)
+                        self.damping_std, self.n_poles, self.modal_mass, self.method, self.meta,
+                        self.mpc, self.mpd, self.quality)
 
     def _replace_modes(self, idx) -> "ModalSet":
         return ModalSet(self.frequency_hz[idx], self.damping_ratio[idx], self.shapes[:, idx],
                         self.channels, self.positions, self.directions, self.frequency_std[idx],
                         self.damping_std[idx], self.n_poles[idx],
                         None if self.modal_mass is None else self.modal_mass[idx],
-                        self.method, self.meta)
+                        self.method, _per_mode_meta(self.meta, idx, self.n_modes),
+                        self.mpc[idx], self.mpd[idx], tuple(self.quality[i] for i in idx))
 
     def with_(self, **changes) -> "ModalSet":
         """A new ModalSet with some fields replaced (e.g. ``damping_ratio=...``)."""
         kw = {k: getattr(self, k) for k in ("frequency_hz", "damping_ratio", "shapes", "channels",
                                             "positions", "directions", "frequency_std",
                                             "damping_std", "n_poles", "modal_mass", "method",
-                                            "meta")}
+                                            "meta", "mpc", "mpd", "quality")}
         kw.update(changes)
         return ModalSet(**kw)
 
@@ -200,7 +238,9 @@ class ModalSet:
                                 for j, c in enumerate(self.channels)},
                  "frequency_std": _num(self.frequency_std[i]),
                  "damping_std": _num(self.damping_std[i]),
-                 "n_poles": int(self.n_poles[i])}
+                 "n_poles": int(self.n_poles[i]),
+                 "mpc": _num(self.mpc[i]), "mpd": _num(self.mpd[i]),
+                 "quality": self.quality[i]}
             if self.modal_mass is not None:
                 m["modal_mass"] = float(self.modal_mass[i])
             modes.append(m)
@@ -226,7 +266,9 @@ class ModalSet:
                    [_nan(m.get("damping_std")) for m in modes],
                    [m.get("n_poles", 0) for m in modes],
                    None if any(v is None for v in mm) or not mm else mm,
-                   d.get("method", ""), d.get("meta", {}))
+                   d.get("method", ""), d.get("meta", {}),
+                   [_nan(m.get("mpc")) for m in modes], [_nan(m.get("mpd")) for m in modes],
+                   [m.get("quality") or "" for m in modes])
 
     def save(self, path) -> Path:
         """Write as JSON (``.json``) or HDF5 (``.h5``/``.hdf5``)."""
@@ -258,6 +300,16 @@ class ModalSet:
         else:
             d = json.loads(path.read_text())
         return cls.from_dict(d)
+
+
+def _per_mode_meta(meta, idx, n):
+    """``meta`` with its per-mode lists ('mpc', 'quality_reasons', ...) cut to ``idx``."""
+    out = dict(meta)
+    for k in ("mpc", "quality_reasons"):
+        v = out.get(k)
+        if isinstance(v, (list, tuple)) and len(v) == n:
+            out[k] = [v[i] for i in np.atleast_1d(idx)]
+    return out
 
 
 def _num(v):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numbers
 import sys
+import warnings
 from typing import Callable
 
 import numpy as np
@@ -73,19 +74,41 @@ def lags_needed(method: str, orders, n_channels: int, n_refs: int,
     raise ValueError(f"method={method!r}: only 'ssi-cov' and 'era' work from correlations")
 
 
-def check_rank(orders: np.ndarray, n_rows: int, n_cols: int, s: np.ndarray, what: str,
-               fix: str) -> None:
-    limit = min(n_rows, n_cols)
-    if orders[-1] > limit:
-        raise ValueError(f"orders up to {orders[-1]} exceed the rank limit {limit} of the "
-                         f"{what} ({n_rows} x {n_cols}); {fix}")
-    tol = s[0] * max(n_rows, n_cols) * np.finfo(float).eps * 10 if s[0] > 0 else 0.0
-    rank = int(np.sum(s > tol))
-    if orders[-1] > rank:
-        raise ValueError(f"orders up to {orders[-1]} exceed the numerical rank {rank} of the "
-                         f"{what}: the data hold fewer independent components than the model "
-                         f"order; use orders up to {max(rank - rank % 2, 1)} or fewer channels "
-                         "that carry the same signal")
+def numerical_rank(s: np.ndarray, n_rows: int, n_cols: int) -> int:
+    """Number of singular values above ``s[0] * max(n_rows, n_cols) * eps * 10``."""
+    tol = s[0] * max(n_rows, n_cols) * np.finfo(float).eps * 10 if s.size and s[0] > 0 else 0.0
+    return int(np.sum(s > tol))
+
+
+def feasible_orders(orders: np.ndarray, n_rows: int, n_cols: int, s: np.ndarray, what: str,
+                    *, limit: int | None = None, limit_text: str = "") -> tuple[np.ndarray, str]:
+    """The requested orders that the decomposed matrix can hold, and a note when some cannot.
+
+    An order is feasible when it is at most ``min(n_rows, n_cols)``, the
+    numerical rank of the matrix (singular values above ``s[0] max(n_rows,
+    n_cols) eps 10``) and ``limit`` (e.g. the rows of the shifted
+    observability matrix).  When the largest requested order is infeasible the
+    feasible ones are used (down to at least one order, the largest even order
+    below the limit) and a :class:`UserWarning` says so; the note goes in the
+    PoleSet's ``meta['orders_note']`` and the orders used in ``meta['orders_used']``.
+    """
+    cap = min(n_rows, n_cols)
+    reason = f"the size limit {cap} of the {what} ({n_rows} x {n_cols})"
+    rank = numerical_rank(s, n_rows, n_cols)
+    if rank < cap:
+        cap, reason = rank, (f"the numerical rank {rank} of the {what} (the data hold fewer "
+                             "independent components than the model order)")
+    if limit is not None and limit < cap:
+        cap, reason = int(limit), limit_text or f"the limit {limit}"
+    if orders[-1] <= cap:
+        return orders, ""
+    used = orders[orders <= cap]
+    if used.size == 0:
+        used = np.array([max(cap - cap % 2, 1)], dtype=np.int64)
+    note = (f"orders up to {int(orders[-1])} exceed {reason}; used orders "
+            f"{int(used[0])}..{int(used[-1])} ({used.size} of {orders.size})")
+    warnings.warn(note, stacklevel=4)
+    return used, note
 
 
 def progress_printer(label: str) -> Callable[[int, int], None]:

@@ -17,7 +17,7 @@ from .stabilization import stabilization
 
 __all__ = ["identify", "identify_poles", "run_identification", "decimation_factor", "METHODS"]
 
-METHODS = ("ssi-cov", "ssi-data", "era", "fdd", "efdd")
+METHODS = ("ssi-cov", "ssi-data", "era", "fdd", "efdd", "okid-era")
 _POLE_METHODS = {"ssi-cov": ssi_cov, "ssi-data": ssi_data, "era": era}
 
 
@@ -140,48 +140,156 @@ def decimation_factor(fs: float, freq_range, decimation="auto") -> int:
     return q
 
 
+def _state_space(record, method, orders, freq_range, frequencies, n_block_rows, ref_channels,
+                 stabilization_options, selection_options, progress, decimation, band,
+                 method_options):
+    """The state-space path of :func:`run_identification` on a cleaned record."""
+    from .settings import block_rows_for
+
+    orders_arr = check_orders(orders)
+    if decimation == "auto" and freq_range is None:
+        q = max(1, int(np.floor(record.fs / (2.5 * band["f_high"]) + 1e-9)))
+        q_rule = (f"the record's energy lies below {band['f_high']:.3g} Hz"
+                  if q > 1 else "energy up to near the Nyquist frequency")
+    else:
+        q = decimation_factor(record.fs, freq_range, decimation)
+        q_rule = "the band of interest" if q > 1 else "not decimated"
+    if q > 1:
+        from ..signal.filters import decimate
+
+        rec = decimate(record, q)
+    else:
+        rec = record
+    opts = dict(method_options)
+    rows_rule = "given"
+    if n_block_rows is None:
+        if freq_range is not None and freq_range[0] > 0:
+            f_low = float(freq_range[0])
+        elif band["f_low_peak"] is not None:
+            f_low = 0.8 * band["f_low_peak"]
+        else:
+            f_low = None
+        from ..signal.correlation import resolve_ref_channels
+
+        n_refs = resolve_ref_channels(rec.channels, ref_channels).size
+        n_refs_rows = n_refs if method != "era" else rec.n_channels
+        n_block_rows, rows_rule = block_rows_for(rec.fs, f_low, int(orders_arr[-1]),
+                                                 n_refs_rows, rec.n_channels, rec.n_samples)
+    opts["n_block_rows"] = n_block_rows
+    if ref_channels is not None:
+        opts["ref_channels"] = ref_channels
+    if rec.n_channels < 3 and frequencies is None:
+        warnings.warn(f"{rec.n_channels} channel(s): the MAC criteria of the "
+                      "stabilisation and the clustering cannot tell noise poles from modes "
+                      "with so few shape components, and the automatic selection may keep "
+                      "spurious modes; use 3 or more channels or give frequencies=[...]",
+                      stacklevel=4)
+    poles = identify_poles(rec, method, orders=orders_arr, progress=progress, **opts)
+    stab = stabilization(poles, freq_range=freq_range, **(stabilization_options or {}))
+    modes = select_modes(stab, frequencies=frequencies, **(selection_options or {}))
+    if modes.n_modes:
+        modes = _with_uncertainty(rec, modes, n_block_rows, ref_channels,
+                                  poles.meta.get("orders_used", orders_arr.tolist()))
+    extra = {"decimation": int(q), "decimation_rule": q_rule, "fs_used": rec.fs,
+             "n_block_rows": int(n_block_rows), "block_rows_rule": rows_rule}
+    return modes, stab, q, extra
+
+
+def _with_uncertainty(rec, modes, n_block_rows, ref_channels, orders_used):
+    """Jackknife standard deviations and quality classes (see :mod:`.uncertainty`)."""
+    from .uncertainty import jackknife_modes
+
+    jk = jackknife_modes(rec, modes, n_block_rows=n_block_rows, ref_channels=ref_channels,
+                         orders=orders_used)
+    f_ord = np.nan_to_num(modes.frequency_std)
+    z_ord = np.nan_to_num(modes.damping_std)
+    quality = list(modes.quality)
+    reasons = list(modes.meta.get("quality_reasons", [""] * modes.n_modes))
+    meta = dict(modes.meta)
+    if jk is None:
+        fstd, zstd = modes.frequency_std, modes.damping_std
+        meta["uncertainty"] = ("spread of the poles over model orders only (record too short "
+                               "for 4 jackknife segments)")
+        found = np.ones(modes.n_modes)
+    else:
+        fj, zj, found = jk["frequency_std"], jk["damping_std"], jk["found"]
+        fstd = np.where(np.isfinite(fj), np.sqrt(np.nan_to_num(fj) ** 2 + f_ord ** 2),
+                        modes.frequency_std)
+        zstd = np.where(np.isfinite(zj), np.sqrt(np.nan_to_num(zj) ** 2 + z_ord ** 2),
+                        modes.damping_std)
+        meta["uncertainty"] = (f"delete-one-segment jackknife over {jk['n_segments']} segments "
+                               "(SSI-cov replicates at each mode's median order) and the "
+                               "spread over model orders, in quadrature")
+        meta["jackknife_found"] = [float(v) for v in found]
+        meta["frequency_std_jackknife"] = [None if not np.isfinite(v) else float(v) for v in fj]
+        meta["damping_std_jackknife"] = [None if not np.isfinite(v) else float(v) for v in zj]
+    for m in range(modes.n_modes):
+        why = []
+        if found[m] < 0.75:
+            why.append(f"found in {100 * found[m]:.0f} % of the record's jackknife segments")
+        if np.isfinite(fstd[m]) and fstd[m] > 0.01 * modes.frequency_hz[m]:
+            why.append(f"frequency std {100 * fstd[m] / modes.frequency_hz[m]:.1f} % > 1 %")
+        if why and quality[m] == "certain":
+            quality[m] = "uncertain"
+        if why:
+            reasons[m] = "; ".join(v for v in [reasons[m]] + why if v)
+    meta["quality_reasons"] = reasons
+    return modes.with_(frequency_std=fstd, damping_std=zstd, quality=tuple(quality), meta=meta)
+
+
+def _clean(record, min_channels):
+    from .settings import clean_record
+
+    rec, info = clean_record(record, min_channels=min_channels)
+    if info["excluded_channels"]:
+        warnings.warn("identify: left out channel(s) " + "; ".join(
+            f"{k} ({v})" for k, v in info["excluded_channels"].items()), stacklevel=4)
+    if info["spikes"]:
+        warnings.warn("identify: replaced spike sample(s) by the line between their "
+                      "neighbours: " + "; ".join(
+                          f"{k} at sample {', '.join(map(str, v[:5]))}"
+                          + (" ..." if len(v) > 5 else "") for k, v in info["spikes"].items()),
+                      stacklevel=4)
+    return rec, info
+
+
 def run_identification(record: Record, method: str = "ssi-cov", *, orders=range(2, 121, 2),
                        freq_range=None, frequencies=None, n_block_rows=None, ref_channels=None,
                        stabilization_options=None, selection_options=None, progress=None,
                        decimation="auto", **method_options):
     """:func:`identify`, returning ``(modes, stabilised PoleSet or None)`` (for the CLI figure)."""
+    from .settings import record_band
+
     check_option(method, METHODS, "method")
+    if method == "okid-era":
+        from .okid import run_okid
+
+        return run_okid(record, orders=orders, freq_range=freq_range, frequencies=frequencies,
+                        n_block_rows=n_block_rows, stabilization_options=stabilization_options,
+                        selection_options=selection_options, progress=progress,
+                        decimation=decimation, **method_options)
     check_record(record, min_channels=2 if method in ("fdd", "efdd") else 1)
+    rec, cleaning = _clean(record, 2 if method in ("fdd", "efdd") else 1)
     stab = None
     q = 1
+    extra = {}
     if freq_range is not None:
         freq_range = check_range(freq_range, "freq_range", low=0.0)
-        _check_band_energy(record, freq_range)
+        _check_band_energy(rec, freq_range)
     if method in ("fdd", "efdd"):
         fn = fdd if method == "fdd" else efdd
-        modes = fn(record, frequencies=frequencies, freq_range=freq_range, **method_options)
+        modes = fn(rec, frequencies=frequencies, freq_range=freq_range, **method_options)
+        modes = _fdd_quality(modes, method)
     else:
-        q = decimation_factor(record.fs, freq_range, decimation)
-        if q > 1:
-            from ..signal.filters import decimate
-
-            record_used = decimate(record, q)
-        else:
-            record_used = record
-        opts = dict(method_options)
-        if n_block_rows is None and freq_range is not None and freq_range[0] > 0:
-            n_block_rows = _band_block_rows(record_used, method, orders, freq_range, ref_channels)
-        if n_block_rows is not None:
-            opts["n_block_rows"] = n_block_rows
-        if ref_channels is not None:
-            opts["ref_channels"] = ref_channels
-        if record.n_channels < 3 and frequencies is None:
-            warnings.warn(f"{record.n_channels} channel(s): the MAC criteria of the "
-                          "stabilisation and the clustering cannot tell noise poles from modes "
-                          "with so few shape components, and the automatic selection may keep "
-                          "spurious modes; use 3 or more channels or give frequencies=[...]",
-                          stacklevel=3)
-        poles = identify_poles(record_used, method, orders=orders, progress=progress, **opts)
-        stab = stabilization(poles, freq_range=freq_range, **(stabilization_options or {}))
-        modes = select_modes(stab, frequencies=frequencies, **(selection_options or {}))
+        band = record_band(rec)
+        modes, stab, q, extra = _state_space(rec, method, orders, freq_range, frequencies,
+                                             n_block_rows, ref_channels, stabilization_options,
+                                             selection_options, progress, decimation, band,
+                                             method_options)
+        extra["band"] = band
     if modes.n_modes == 0:
         raise ValueError(f"{method}: no stable physical mode found in {record.duration:g} s of "
-                         f"{record.n_channels} channel(s); use a longer record, higher orders, "
+                         f"{rec.n_channels} channel(s); use a longer record, higher orders, "
                          "another freq_range, or frequencies=[...]")
     meta = dict(modes.meta)
     meta["record"] = dict(record.meta).get("name", "")
@@ -191,4 +299,30 @@ def run_identification(record: Record, method: str = "ssi-cov", *, orders=range(
                               "decimation": None if method in ("fdd", "efdd") else int(q),
                               **{k: v for k, v in method_options.items()
                                  if isinstance(v, (int, float, str))}}
-    return modes.with_(meta=meta, positions=record.positions, directions=record.directions), stab
+    meta["settings"] = extra
+    meta["excluded_channels"] = dict(cleaning["excluded_channels"])
+    meta["spikes"] = {k: list(v) for k, v in cleaning["spikes"].items()}
+    return modes.with_(meta=meta, positions=rec.positions, directions=rec.directions), stab
+
+
+_FDD_NOTE = ("FDD damping comes from the half-power bandwidth of the first singular value: "
+             "biased by the Welch window and the line spacing (often by a factor 2 or more); "
+             "use efdd or a state-space method for damping")
+_EFDD_NOTE = ("EFDD damping comes from the decay of one SDOF bell's correlation function; no "
+              "spread over model orders or segments is available")
+
+
+def _fdd_quality(modes, method):
+    meta = dict(modes.meta)
+    if method == "fdd":
+        quality = ("suspect",) * modes.n_modes
+        meta["quality_reasons"] = ["damping from the half-power bandwidth"] * modes.n_modes
+        meta["damping_note"] = _FDD_NOTE
+    else:
+        quality = ("uncertain",) * modes.n_modes
+        meta["quality_reasons"] = ["damping from one SDOF bell, no spread available"] * \
+            modes.n_modes
+        meta["damping_note"] = _EFDD_NOTE
+    from ..modal.criteria import mpc, mpd
+
+    return modes.with_(quality=quality, meta=meta, mpc=mpc(modes.shapes), mpd=mpd(modes.shapes))

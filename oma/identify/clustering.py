@@ -6,15 +6,25 @@
    cut at 1: inside a cluster every pair is within ``freq_tol`` in frequency
    and above ``min_mac`` in MAC.
 3. Keep one pole per model order in each cluster (the closest to the
-   cluster's median frequency), drop clusters with fewer than ``min_poles``
-   poles (default: a quarter of the orders evaluated, at least 3), merge
-   clusters whose medians are within ``freq_tol`` with MAC above ``min_mac``.
-4. Per mode: median frequency and damping, their standard deviations, the
-   number of poles, and the shape of the pole nearest the median frequency at
-   the highest order (normalised to a largest component of +1).
+   cluster's median frequency), merge clusters whose medians are within
+   ``freq_tol`` with MAC above ``min_mac``.  A cluster with at least
+   ``min_poles`` poles (default: a quarter of the orders evaluated, at least
+   3) is a mode of quality ``'certain'``; one with fewer, but at least
+   ``min_poles_uncertain`` (default half of ``min_poles``, at least 5), in at
+   least 60 % of the orders between its lowest and highest, and with a shape of
+   MPC 0.5 or more, is reported as ``'uncertain'`` (only some orders find it)
+   instead of being dropped silently; other clusters are dropped.
+4. Per mode: median frequency and damping, their robust standard deviations
+   over the poles (1.4826 x MAD: the spread over model orders), the number of
+   poles, the range of orders that found it, and the shape of the cluster's
+   medoid (the pole with the highest mean MAC to the others, normalised to a
+   largest component of +1), with its MPC and MPD.  A shape of MPC below 0.5 makes the mode
+   ``'suspect'``.
 
 A manual override (``frequencies=[...]``) picks, for each requested frequency,
-the cluster (or stable pole) nearest to it within ``search_tol``.
+the cluster (or stable pole) nearest to it within ``search_tol``; each cluster
+and pole is used once at most (two requested frequencies never return the
+same pole).
 """
 
 from __future__ import annotations
@@ -26,6 +36,7 @@ import numpy as np
 from .._validation import check_fraction, check_positive
 from ..core import ModalSet, PoleSet
 from ..modal.criteria import mpc as _mpc
+from ..modal.criteria import mpd as _mpd
 from ._common import normalise_shapes
 from .stabilization import STABLE, stabilization
 
@@ -80,7 +91,8 @@ def cluster_poles(poles: PoleSet, *, freq_tol: float = 0.01, min_mac: float = 0.
 
 
 def select_modes(poles: PoleSet, *, frequencies=None, freq_tol: float = 0.01,
-                 min_mac: float = 0.9, min_poles: int | None = None, search_tol: float = 0.05,
+                 min_mac: float = 0.9, min_poles: int | None = None,
+                 min_poles_uncertain: int | None = None, search_tol: float = 0.05,
                  min_mpc: float = 0.0, **stabilization_options) -> ModalSet:
     """Physical modes from the stable poles of a multi-order PoleSet.
 
@@ -99,6 +111,10 @@ def select_modes(poles: PoleSet, *, frequencies=None, freq_tol: float = 0.01,
     min_poles : int, optional
         Fewest poles (distinct orders) a cluster needs to be a mode; default
         ``max(3, n_orders // 4)``.
+    min_poles_uncertain : int, optional
+        Clusters with at least this many poles but fewer than ``min_poles``
+        are kept with quality ``'uncertain'`` (when present in 60 % of the
+        orders of their span, MPC >= 0.5); default ``max(5, min_poles // 2)``.  Set it equal to ``min_poles`` to drop them.
     search_tol : float
         Relative search window of the manual override.
     min_mpc : float
@@ -109,9 +125,12 @@ def select_modes(poles: PoleSet, *, frequencies=None, freq_tol: float = 0.01,
     Returns
     -------
     ModalSet
-        Sorted by frequency, with ``frequency_std``, ``damping_std`` and
-        ``n_poles``; ``meta`` holds the criteria, and per mode the MPC
-        (``meta['mpc']``).
+        Sorted by frequency, with ``frequency_std``, ``damping_std`` (spread
+        over the poles of each cluster), ``n_poles``, ``mpc``, ``mpd`` and
+        ``quality``; ``meta`` holds the criteria, and per mode the MPC
+        (``meta['mpc']``), the model orders that found it
+        (``meta['order_range']``, ``[lowest, median, highest]``) and the reason
+        of its quality class (``meta['quality_reasons']``).
     """
     if not isinstance(poles, PoleSet):
         raise TypeError(f"poles must be a PoleSet, got {type(poles).__name__}")
@@ -123,6 +142,9 @@ def select_modes(poles: PoleSet, *, frequencies=None, freq_tol: float = 0.01,
     n_orders = np.unique(poles.orders).size
     if min_poles is None:
         min_poles = max(3, n_orders // 4)
+    if min_poles_uncertain is None:
+        min_poles_uncertain = max(5, min_poles // 2)
+    min_poles_uncertain = min(int(min_poles_uncertain), int(min_poles))
     labels = cluster_poles(poles, freq_tol=freq_tol, min_mac=min_mac)
     f_all, z_all = poles.frequency_hz, poles.damping_ratio
     clusters = []
@@ -136,20 +158,37 @@ def select_modes(poles: PoleSet, *, frequencies=None, freq_tol: float = 0.01,
             keep.append(io[np.argmin(np.abs(f_all[io] - med))])
         clusters.append(np.array(keep))
     clusters = _merge(clusters, poles, freq_tol, min_mac)
+    all_orders = np.unique(poles.orders)
     if frequencies is None:
-        chosen = [c for c in clusters if c.size >= min_poles]
+        chosen = []
+        for c in clusters:
+            if c.size >= min_poles:
+                chosen.append((c, ""))
+                continue
+            if c.size < min_poles_uncertain:
+                continue
+            lo, hi = poles.orders[c].min(), poles.orders[c].max()
+            span = int(np.sum((all_orders >= lo) & (all_orders <= hi)))
+            if c.size < 0.6 * span:
+                continue        # sporadic: noise poles that happen to line up
+            chosen.append((c, f"found by {c.size} model orders ({lo}..{hi}), fewer than "
+                              f"{min_poles}"))
     else:
         chosen = _manual(np.atleast_1d(np.asarray(frequencies, dtype=float)), clusters, poles,
-                         search_tol)
-    modes = [_summarise(c, poles) for c in chosen]
+                         search_tol, min_poles)
+    modes = [_summarise(c, poles, why) for c, why in chosen]
+    if frequencies is None:       # an uncertain cluster with a complex shape is noise
+        modes = [m for m in modes if not (m[9] == "suspect" and m[10].startswith("found by"))]
     if min_mpc > 0:
         modes = [m for m in modes if m[5] >= min_mpc]
     meta = {"selection": {"freq_tol": freq_tol, "min_mac": min_mac, "min_poles": int(min_poles),
                           "frequencies": None if frequencies is None else
                           [float(v) for v in np.atleast_1d(frequencies)],
+                          "min_poles_uncertain": int(min_poles_uncertain),
                           "n_orders": int(n_orders)},
             "stabilization": dict(poles.meta.get("stabilization", {}))}
-    for k in ("n_block_rows", "n_block_cols", "ref_channels", "fs", "n_samples", "markov"):
+    for k in ("n_block_rows", "n_block_cols", "ref_channels", "fs", "n_samples", "markov",
+              "orders_requested", "orders_used", "orders_note"):
         if k in poles.meta:
             meta[k] = poles.meta[k]
     positions = poles.meta.get("positions")
@@ -157,13 +196,16 @@ def select_modes(poles: PoleSet, *, frequencies=None, freq_tol: float = 0.01,
     if not modes:
         return ModalSet(np.zeros(0), np.zeros(0), np.zeros((len(poles.channels), 0)),
                         poles.channels, positions, directions, method=poles.method,
-                        meta={**meta, "mpc": []})
+                        meta={**meta, "mpc": [], "order_range": [], "quality_reasons": []})
     modes.sort(key=lambda m: m[0])
-    f, z, fstd, zstd, npol, mp, shapes = zip(*modes)
+    f, z, fstd, zstd, npol, mp, shapes, md, orng, qual, why = zip(*modes)
     meta["mpc"] = [float(v) for v in mp]
+    meta["order_range"] = [list(v) for v in orng]
+    meta["quality_reasons"] = list(why)
     return ModalSet(np.array(f), np.array(z), np.stack(shapes, axis=1), poles.channels,
                     positions, directions, np.array(fstd), np.array(zstd), np.array(npol),
-                    method=poles.method, meta=meta)
+                    method=poles.method, meta=meta, mpc=np.array(mp), mpd=np.array(md),
+                    quality=qual)
 
 
 def _merge(clusters, poles, freq_tol, min_mac):
@@ -198,41 +240,105 @@ def _merge(clusters, poles, freq_tol, min_mac):
     return clusters
 
 
-def _manual(freqs, clusters, poles, search_tol):
+def _manual(freqs, clusters, poles, search_tol, min_poles):
+    """One cluster (or admissible pole) per requested frequency, each used at most once.
+
+    Requests are served nearest first: a cluster taken by a closer request is
+    not offered again, so two requested frequencies never return the same pole.
+    """
     f = poles.frequency_hz
-    chosen = []
     for target in freqs:
         if not np.isfinite(target) or target <= 0:
             raise ValueError(f"frequencies must be finite and > 0 Hz, got {target!r}")
-        best, best_d = None, np.inf
-        for c in clusters:
-            d = abs(np.median(f[c]) - target) / target
-            # prefer well-populated clusters among the near ones
-            score = d - 1e-4 * c.size
-            if d <= search_tol and score < best_d:
-                best, best_d = c, score
-        if best is None:
-            cand = np.flatnonzero(poles.indicators["admissible"]
-                                  & (np.abs(f - target) / target <= search_tol))
-            if cand.size == 0:
-                raise ValueError(f"no admissible pole within {100 * search_tol:g} % of "
-                                 f"{target:g} Hz; widen search_tol, raise the orders or check "
-                                 "that the mode is excited in this record")
-            warnings.warn(f"no stable cluster near {target:g} Hz; using the nearest admissible "
-                          "pole(s)", stacklevel=3)
-            near = cand[np.abs(f[cand] - target) <= np.abs(f[cand] - target).min() * 1.5 + 1e-12]
-            best = near
-        chosen.append(best)
+    meds = np.array([np.median(f[c]) for c in clusters]) if clusters else np.zeros(0)
+    # candidate (request, cluster) pairs, nearest first (well-populated ones break ties)
+    pairs = []
+    for t, target in enumerate(freqs):
+        for c, med in enumerate(meds):
+            d = abs(med - target) / target
+            if d <= search_tol:
+                pairs.append((d - 1e-4 * clusters[c].size, t, c))
+    pairs.sort()
+    taken_req, taken_cl = {}, set()
+    for _, t, c in pairs:
+        if t in taken_req or c in taken_cl:
+            continue
+        taken_req[t] = c
+        taken_cl.add(c)
+    used = np.zeros(len(poles), dtype=bool)
+    for c in taken_cl:
+        used[clusters[c]] = True
+    chosen = []
+    for t, target in enumerate(freqs):
+        if t in taken_req:
+            c = clusters[taken_req[t]]
+            chosen.append((c, "" if c.size >= min_poles else
+                           f"found by {c.size} model orders, fewer than {min_poles}"))
+            continue
+        cand = np.flatnonzero(poles.indicators["admissible"] & ~used
+                              & (np.abs(f - target) / target <= search_tol))
+        if cand.size == 0:
+            others = [float(freqs[k]) for k, c in taken_req.items()
+                      if abs(meds[c] - target) / target <= search_tol]
+            extra = (f" (the cluster near it is taken by the nearer request "
+                     f"{others[0]:g} Hz)" if others else "")
+            warnings.warn(f"no stable cluster or free admissible pole within "
+                          f"{100 * search_tol:g} % of {target:g} Hz{extra}; no mode is "
+                          "returned for it (widen search_tol, raise the orders or check that "
+                          "the mode is excited in this record)", stacklevel=3)
+            continue
+        warnings.warn(f"no stable cluster near {target:g} Hz; using the nearest admissible "
+                      "pole(s), quality 'uncertain'", stacklevel=3)
+        dist = np.abs(f[cand] - target)
+        near = cand[dist <= dist.min() * 1.5 + 1e-12]
+        # one pole per order
+        keep = []
+        for o in np.unique(poles.orders[near]):
+            io = near[poles.orders[near] == o]
+            keep.append(io[np.argmin(np.abs(f[io] - target))])
+        near = np.array(keep)
+        used[near] = True
+        chosen.append((near, "no stable cluster: nearest admissible pole(s)"))
+    if not chosen:
+        raise ValueError(f"no admissible pole within {100 * search_tol:g} % of any of "
+                         f"{[float(v) for v in freqs]} Hz; widen search_tol, raise the orders "
+                         "or check that the modes are excited in this record")
     return chosen
 
 
-def _summarise(idx, poles):
+def _robust_std(x: np.ndarray) -> float:
+    """1.4826 x the median absolute deviation (a standard deviation robust to outliers)."""
+    if x.size < 2:
+        return float("nan")
+    return float(1.4826 * np.median(np.abs(x - np.median(x))))
+
+
+def _summarise(idx, poles, why=""):
+    """(f, zeta, f_std, zeta_std, n_poles, mpc, shape, mpd, [lo, med, hi] orders, quality,
+    reason) of one cluster of poles.
+
+    The shape is that of the medoid of the upper half of the cluster's orders:
+    the pole with the highest mean MAC to the others there (a pole of a noisy
+    order does not speak for the mode; low orders may not yet separate close
+    modes).
+    """
     f = poles.frequency_hz[idx]
     z = poles.damping_ratio[idx]
     med = np.median(f)
-    top = idx[poles.orders[idx] == poles.orders[idx].max()]
-    rep = top[np.argmin(np.abs(poles.frequency_hz[top] - med))]
+    ords = poles.orders[idx]
+    upper = idx[ords >= np.median(ords)]
+    if upper.size > 2:
+        mac = _mac_pairs(poles.shapes[:, upper])
+        rep = upper[int(np.argmax(mac.mean(axis=1)))]
+    else:
+        top = idx[ords == ords.max()]
+        rep = top[np.argmin(np.abs(poles.frequency_hz[top] - med))]
     shape = normalise_shapes(poles.shapes[:, [rep]])[:, 0]
-    return (float(med), float(np.median(z)), float(np.std(f, ddof=1)) if f.size > 1 else np.nan,
-            float(np.std(z, ddof=1)) if z.size > 1 else np.nan, int(idx.size),
-            float(_mpc(shape)[0]), shape)
+    mp = float(_mpc(shape)[0])
+    md = float(_mpd(shape)[0])
+    quality = "uncertain" if why else "certain"
+    if mp < 0.5:
+        quality, why = "suspect", "; ".join(v for v in (why, f"complex shape (MPC {mp:.2f})")
+                                            if v)
+    return (float(med), float(np.median(z)), _robust_std(f), _robust_std(z), int(idx.size), mp,
+            shape, md, [int(ords.min()), int(np.median(ords)), int(ords.max())], quality, why)

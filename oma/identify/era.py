@@ -26,7 +26,7 @@ from ..core import PoleSet, Record
 from ..signal._kernels import block_hankel_from_lags
 from ..signal.correlation import Correlation, correlation, resolve_ref_channels
 from ._blas import single_blas_thread
-from ._common import (check_orders, check_rank, check_record, default_block_rows,
+from ._common import (check_orders, check_record, default_block_rows, feasible_orders,
                       make_poleset, poles_of_realisations)
 
 __all__ = ["era"]
@@ -83,6 +83,7 @@ def era(record: Record | Correlation, *, orders=range(2, 121, 2), n_block_rows: 
     """
     check_option(markov, ("correlation", "free_decay"), "markov")
     orders = check_orders(orders)
+    requested = orders
     n_max = int(orders[-1])
     if isinstance(record, Correlation):
         if markov != "correlation":
@@ -138,18 +139,18 @@ def era(record: Record | Correlation, *, orders=range(2, 121, 2), n_block_rows: 
         r1 = h1 @ h0.T
         u, s, vt = np.linalg.svd(r0)
         v = vt.T
-        g = u.T @ r1 @ v
         what = "data-correlation matrix R(0)"
-        check_rank(orders, r0.shape[0], r0.shape[1], np.sqrt(np.maximum(s, 0)), what,
-                   f"use orders up to {min(r0.shape) - min(r0.shape) % 2} or more block rows")
+        orders, note = feasible_orders(orders, r0.shape[0], r0.shape[1],
+                                       np.sqrt(np.maximum(s, 0)), what)
+        n_max = int(orders[-1])
+        g = u.T @ r1 @ v
     else:
         u, s, vt = np.linalg.svd(h0, full_matrices=False)
         v = vt.T
-        g = u[:, :n_max].T @ h1 @ v[:, :n_max]
         what = "block Hankel matrix H(0)"
-        check_rank(orders, h0.shape[0], h0.shape[1], s, what,
-                   f"use orders up to {min(h0.shape) - min(h0.shape) % 2} or raise "
-                   f"n_block_rows / n_block_cols (now {p} / {q})")
+        orders, note = feasible_orders(orders, h0.shape[0], h0.shape[1], s, what)
+        n_max = int(orders[-1])
+        g = u[:, :n_max].T @ h1 @ v[:, :n_max]
     sq = np.sqrt(s[:n_max])
 
     def realise(n):
@@ -178,6 +179,8 @@ def era(record: Record | Correlation, *, orders=range(2, 121, 2), n_block_rows: 
                                                    extra=extra)
     meta = {"n_block_rows": p, "n_block_cols": q, "markov": markov, "ref_channels": meta_refs,
             "fs": fs, "singular_values": s[:n_max + 10].tolist(),
+            "orders_requested": requested.tolist(), "orders_used": orders.tolist(),
+            "orders_note": note,
             "positions": np.asarray(positions).tolist(), "directions": list(directions)}
     return make_poleset(lam, shapes, ords, ind, channels, "era-dc" if data_correlation else "era",
                         meta)

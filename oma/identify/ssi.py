@@ -26,14 +26,15 @@ from ..core import PoleSet, Record
 from ..signal._kernels import block_hankel_from_lags, data_hankel_block
 from ..signal.correlation import Correlation, correlation, resolve_ref_channels
 from ._blas import single_blas_thread
-from ._common import (check_orders, check_rank, check_record, default_block_rows,
+from ._common import (check_orders, check_record, default_block_rows, feasible_orders,
                       make_poleset, poles_of_realisations)
 
 __all__ = ["ssi_cov", "ssi_data"]
 
 
 def _shift_realiser(u: np.ndarray, n_channels: int, n_max: int):
-    """Return realise(n) -> (A, C) from the left singular vectors (observability basis)."""
+    """Return ``(realise, n_ok)``: realise(n) -> (A, C) from the left singular vectors
+    (observability basis), and the largest order whose shifted basis has full rank."""
     u = u[:, :n_max]
     u_up = u[:-n_channels]
     u_down = u[n_channels:]
@@ -41,33 +42,73 @@ def _shift_realiser(u: np.ndarray, n_channels: int, n_max: int):
     m = q.T @ u_down
     c_full = u[:n_channels]
     diag = np.abs(np.diag(r))
+    n_ok = n_max
     if diag.size and diag.min() < 1e-12 * diag.max():
-        bad = int(np.argmax(diag < 1e-12 * diag.max()))
-        raise ValueError(f"the shifted observability matrix loses rank at order {bad}; use "
-                         f"orders up to {max(bad - bad % 2, 2)} or more block rows "
-                         "(n_block_rows)")
+        n_ok = int(np.argmax(diag < 1e-12 * diag.max()))
 
     def realise(n):
         a = solve_triangular(r[:n, :n], m[:n, :n], check_finite=False)
         return a, c_full[:, :n]
 
-    return realise
+    return realise, n_ok
+
+
+def _leading_svd(h: np.ndarray, k: int, method: str = "auto"):
+    """Left singular vectors and singular values of ``h``: all, or the leading ``k``.
+
+    ``method='truncated'`` (chosen by 'auto' when ``k`` is below a quarter of
+    the smaller dimension and that dimension exceeds 400) computes only the
+    leading ``k`` from the symmetric eigenproblem of the smaller Gram matrix
+    (LAPACK ``syevr`` on a subset of eigenvalues); the energy left out,
+    ``||h||_F^2 - sum(s_k^2)``, is returned as a fraction of ``||h||_F^2``
+    (0 for the full decomposition).
+    """
+    m = min(h.shape)
+    if method == "auto":
+        method = "truncated" if (m > 400 and k < m // 4) else "full"
+    if method == "full" or k >= m:
+        u, s, _ = np.linalg.svd(h, full_matrices=False)
+        return u, s, 0.0
+    from scipy.linalg import eigh
+
+    total = float(np.sum(h * h))
+    if h.shape[0] <= h.shape[1]:
+        g = h @ h.T
+        w, u = eigh(g, subset_by_index=[m - k, m - 1], driver="evr", check_finite=False)
+        w, u = w[::-1], u[:, ::-1]
+        s = np.sqrt(np.maximum(w, 0.0))
+    else:
+        g = h.T @ h
+        w, v = eigh(g, subset_by_index=[m - k, m - 1], driver="evr", check_finite=False)
+        w, v = w[::-1], v[:, ::-1]
+        s = np.sqrt(np.maximum(w, 0.0))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = (h @ v) / np.where(s > 0, s, 1.0)
+    discarded = max(total - float(np.sum(s * s)), 0.0) / total if total > 0 else 0.0
+    return u, s, discarded
 
 
 def _poles_of_subspace(h: np.ndarray, what: str, orders, i: int, n_ch: int, fs: float,
-                       progress):
+                       progress, svd: str = "auto"):
     """One SVD of ``h`` (the Hankel of correlations or the data projection), then the poles
-    of every order from its truncations.  Returns ``(s, poles, shapes, orders, indicators)``."""
-    u, s, _ = np.linalg.svd(h, full_matrices=False)
-    check_rank(orders, h.shape[0], h.shape[1], s, what,
-               f"use orders up to {min(h.shape) - min(h.shape) % 2} or raise n_block_rows "
-               f"(now {i})")
-    if orders[-1] > (i - 1) * n_ch:
-        raise ValueError(f"orders up to {orders[-1]} exceed (n_block_rows - 1) * n_channels = "
-                         f"{(i - 1) * n_ch}; raise n_block_rows above "
-                         f"{int(np.ceil(orders[-1] / n_ch)) + 1}")
-    realise = _shift_realiser(u, n_ch, int(orders[-1]))
-    return (s,) + tuple(poles_of_realisations(realise, orders, fs, progress=progress))
+    of every feasible order from its truncations.
+
+    Returns ``(s, poles, shapes, orders, indicators, orders_used, note, discarded)``.
+    """
+    u, s, discarded = _leading_svd(h, int(orders[-1]) + 10, svd)
+    orders, note = feasible_orders(orders, h.shape[0], h.shape[1], s, what,
+                                   limit=(i - 1) * n_ch,
+                                   limit_text=f"(n_block_rows - 1) * n_channels = "
+                                              f"{(i - 1) * n_ch} (raise n_block_rows above "
+                                              f"{int(np.ceil(orders[-1] / n_ch)) + 1})")
+    realise, n_ok = _shift_realiser(u, n_ch, int(orders[-1]))
+    if n_ok < orders[-1]:
+        orders, note2 = feasible_orders(orders, h.shape[0], h.shape[1], s, what, limit=n_ok,
+                                        limit_text=f"the order {n_ok} where the shifted "
+                                                   "observability matrix loses rank")
+        note = "; ".join(t for t in (note, note2) if t)
+    out = poles_of_realisations(realise, orders, fs, progress=progress)
+    return (s,) + tuple(out) + (orders, note, discarded)
 
 
 def _prepare_corr(record, max_lag, ref_channels):
@@ -91,7 +132,8 @@ def _prepare_corr(record, max_lag, ref_channels):
 
 @single_blas_thread()
 def ssi_cov(record: Record | Correlation, *, n_block_rows: int | None = None,
-            orders=range(2, 121, 2), ref_channels=None, progress=None) -> PoleSet:
+            orders=range(2, 121, 2), ref_channels=None, progress=None,
+            svd: str = "auto") -> PoleSet:
     """Covariance-driven stochastic subspace identification.
 
     Parameters
@@ -111,6 +153,13 @@ def ssi_cov(record: Record | Correlation, *, n_block_rows: int | None = None,
         Reference channels (columns of the Hankel matrix); default all.
     progress : callable(done, total), optional
         Called after each order (e.g. to print progress).
+    svd : {'auto', 'full', 'truncated'}
+        Decomposition of the Hankel matrix: every singular triplet ('full'), or
+        only the ``max(orders) + 10`` leading ones ('truncated', from the
+        eigenproblem of the smaller Gram matrix; the energy left out is in
+        ``meta['svd_discarded_energy']``).  'auto' truncates when the matrix
+        has more than 400 rows and columns and the orders use less than a
+        quarter of them.
 
     Returns
     -------
@@ -121,8 +170,14 @@ def ssi_cov(record: Record | Correlation, *, n_block_rows: int | None = None,
     Raises
     ------
     ValueError
-        Too few samples for the lags, NaN samples, orders beyond the rank of
-        the Hankel matrix.
+        Too few samples for the lags, NaN samples.
+
+    Warns
+    -----
+    UserWarning
+        Orders beyond the numerical rank of the Hankel matrix (or beyond
+        ``(n_block_rows - 1) * n_channels``): the feasible orders are used and
+        listed in ``meta['orders_used']``, the reason in ``meta['orders_note']``.
     """
     orders = check_orders(orders)
     if isinstance(record, Correlation):
@@ -144,17 +199,20 @@ def ssi_cov(record: Record | Correlation, *, n_block_rows: int | None = None,
                          "lower orders")
     corr = _prepare_corr(record, max_lag, ref_channels)
     h = block_hankel_from_lags(np.ascontiguousarray(corr.values[:max_lag + 1]), i, i, 1)
-    s, lam, shapes, ords, ind = _poles_of_subspace(h, "block Hankel matrix of correlations",
-                                                   orders, i, n_ch, fs, progress)
+    s, lam, shapes, ords, ind, used, note, disc = _poles_of_subspace(
+        h, "block Hankel matrix of correlations", orders, i, n_ch, fs, progress, svd)
     meta = {"n_block_rows": i, "ref_channels": list(corr.ref_channels), "fs": fs,
             "n_samples": corr.n_samples, "singular_values": s[:orders[-1] + 10].tolist(),
+            "orders_requested": orders.tolist(), "orders_used": used.tolist(),
+            "orders_note": note, "svd_discarded_energy": disc,
             "positions": corr.positions.tolist(), "directions": list(corr.directions)}
     return make_poleset(lam, shapes, ords, ind, channels, "ssi-cov", meta)
 
 
 @single_blas_thread()
 def ssi_data(record: Record, *, n_block_rows: int | None = None, orders=range(2, 121, 2),
-             ref_channels=None, progress=None, chunk_columns: int = 8192) -> PoleSet:
+             ref_channels=None, progress=None, chunk_columns: int = 8192,
+             svd: str = "auto") -> PoleSet:
     """Data-driven stochastic subspace identification (projection by LQ decomposition).
 
     Parameters
@@ -171,6 +229,8 @@ def ssi_data(record: Record, *, n_block_rows: int | None = None, orders=range(2,
     chunk_columns : int
         The R factor is accumulated over blocks of this many Hankel columns
         (tall-skinny QR), so the Hankel matrix is never held whole.
+    svd : {'auto', 'full', 'truncated'}
+        As :func:`ssi_cov`.
 
     Returns
     -------
@@ -200,10 +260,12 @@ def ssi_data(record: Record, *, n_block_rows: int | None = None, orders=range(2,
         r_fac = qr(np.vstack([r_fac, blk]), mode="r", check_finite=False)[0][:width]
     l_fac = r_fac.T / np.sqrt(n_cols)
     l21 = l_fac[i * n_refs:, :i * n_refs]
-    s, lam, shapes, ords, ind = _poles_of_subspace(l21, "projection matrix", orders, i, n_ch,
-                                                   record.fs, progress)
+    s, lam, shapes, ords, ind, used, note, disc = _poles_of_subspace(
+        l21, "projection matrix", orders, i, n_ch, record.fs, progress, svd)
     meta = {"n_block_rows": i, "ref_channels": [record.channels[k] for k in rows],
             "fs": record.fs, "n_samples": n, "singular_values": s[:orders[-1] + 10].tolist(),
+            "orders_requested": orders.tolist(), "orders_used": used.tolist(),
+            "orders_note": note, "svd_discarded_energy": disc,
             "positions": np.asarray(record.positions).tolist(),
             "directions": list(record.directions)}
     return make_poleset(lam, shapes, ords, ind, record.channels, "ssi-data", meta)

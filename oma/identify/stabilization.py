@@ -9,7 +9,11 @@ found, and the pole is
   ``mac_tol``;
 - ``STABLE_FREQUENCY`` (1) when only the frequency criterion holds;
 - ``UNSTABLE`` (0) otherwise, and for every pole outside the admissible
-  damping range (0 < zeta < ``max_damping``) or outside ``freq_range``.
+  damping range (``min_damping`` < zeta < ``max_damping``) or outside
+  ``freq_range``.  The lower bound (0.05 % by default) keeps out harmonic
+  lines (electrical lines at 16.7, 50 or 60 Hz and their harmonics, rotating
+  machinery): a sinusoid is a pole of (almost) zero damping, stable over every
+  order, that no structure has.
 
 The classes go in the indicator ``'stability'`` of the returned PoleSet, along
 with ``'admissible'`` (bool), ``'d_freq'``, ``'d_damp'`` and ``'mac_prev'``.
@@ -29,7 +33,7 @@ CLASS_NAMES = {UNSTABLE: "unstable", STABLE_FREQUENCY: "stable in frequency", ST
 
 
 def stabilization(poles: PoleSet, *, freq_tol: float = 0.01, damping_tol: float = 0.05,
-                  mac_tol: float = 0.98, max_damping: float = 0.2,
+                  mac_tol: float = 0.98, max_damping: float = 0.2, min_damping: float = 5e-4,
                   freq_range=None, min_mpc: float = 0.0, min_emac: float = 0.0) -> PoleSet:
     """Classify the poles of a multi-order PoleSet by their stability over orders.
 
@@ -44,8 +48,11 @@ def stabilization(poles: PoleSet, *, freq_tol: float = 0.01, damping_tol: float 
     mac_tol : float
         Smallest MAC with the matched pole of the previous order.
     max_damping : float
-        Poles with damping ratio outside (0, max_damping) are inadmissible
-        (classed unstable).
+        Poles with damping ratio outside (min_damping, max_damping) are
+        inadmissible (classed unstable).
+    min_damping : float
+        Smallest admissible damping ratio (default 5e-4 = 0.05 %: harmonic
+        lines, not modes, sit below it; 0 admits every positive damping).
     freq_range : (float, float), optional
         Admissible frequency band, Hz; default (0, fs / 2) when the sampling
         rate is known, else everything.
@@ -66,6 +73,10 @@ def stabilization(poles: PoleSet, *, freq_tol: float = 0.01, damping_tol: float 
     damping_tol = check_positive(damping_tol, "damping_tol")
     mac_tol = check_fraction(mac_tol, "mac_tol", closed_right=True)
     max_damping = check_positive(max_damping, "max_damping")
+    min_damping = check_fraction(min_damping, "min_damping")
+    if min_damping >= max_damping:
+        raise ValueError(f"min_damping={min_damping:g} must be below max_damping="
+                         f"{max_damping:g}; e.g. min_damping=5e-4, max_damping=0.2")
     min_mpc = check_fraction(min_mpc, "min_mpc", closed_right=True)
     min_emac = check_fraction(min_emac, "min_emac", closed_right=True)
     if not isinstance(poles, PoleSet):
@@ -77,7 +88,7 @@ def stabilization(poles: PoleSet, *, freq_tol: float = 0.01, damping_tol: float 
         lo, hi = 0.0, (0.5 * fs if fs else np.inf)
     else:
         lo, hi = check_range(freq_range, "freq_range", low=0.0)
-    admissible = (np.isfinite(f) & (z > 0) & (z < max_damping) & (f > lo) & (f < hi))
+    admissible = (np.isfinite(f) & (z > min_damping) & (z > 0) & (z < max_damping) & (f > lo) & (f < hi))
     if "mpc" in poles.indicators and min_mpc > 0:
         admissible &= poles.indicators["mpc"] >= min_mpc
     if "emac" in poles.indicators and min_emac > 0:
@@ -112,7 +123,8 @@ def stabilization(poles: PoleSet, *, freq_tol: float = 0.01, damping_tol: float 
                            np.where(freq_ok, STABLE_FREQUENCY, UNSTABLE))
     meta = dict(poles.meta)
     meta["stabilization"] = {"freq_tol": freq_tol, "damping_tol": damping_tol, "mac_tol": mac_tol,
-                             "max_damping": max_damping, "freq_range": [lo, hi],
+                             "max_damping": max_damping, "min_damping": min_damping,
+                             "freq_range": [lo, hi],
                              "min_mpc": min_mpc, "min_emac": min_emac}
     out = poles.with_indicators(stability=cls, admissible=admissible, d_freq=d_freq,
                                 d_damp=d_damp, mac_prev=mac_prev)

@@ -26,16 +26,22 @@ def test_too_few_samples_ssi_data_and_era():
 
 
 def test_orders_beyond_hankel_rank(small):
-    with pytest.raises(ValueError, match="exceed the rank limit .* raise n_block_rows"):
-        ssi_cov(small, n_block_rows=10, orders=range(2, 61, 2))
+    """Infeasible orders: the feasible ones are used, with a warning and meta['orders_used']."""
+    with pytest.warns(UserWarning, match=r"orders up to 60 exceed \(n_block_rows - 1\) \* "
+                      r"n_channels = 27 .* used orders 2..26"):
+        poles = ssi_cov(small, n_block_rows=10, orders=range(2, 61, 2))
+    assert poles.meta["orders_used"] == list(range(2, 27, 2))
+    assert poles.orders.max() == 26
+    assert "27" in poles.meta["orders_note"]
 
 
 def test_orders_beyond_numerical_rank():
     rng = np.random.default_rng(3)
     x = rng.standard_normal(20000)
     rec = Record(np.vstack([x, 2 * x, -x]), fs=50.0)   # three copies of one signal
-    with pytest.raises(ValueError, match="numerical rank"):
-        ssi_cov(rec, n_block_rows=20, orders=range(2, 41, 2))
+    with pytest.warns(UserWarning, match="numerical rank 20 of the block Hankel"):
+        poles = ssi_cov(rec, n_block_rows=20, orders=range(2, 41, 2))
+    assert poles.meta["orders_used"][-1] <= 20
 
 
 def test_nan_samples_named(small):

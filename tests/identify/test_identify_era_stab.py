@@ -21,8 +21,9 @@ def _free_decay(fs=100.0, n=2000, noise=0.0, seed=0):
 
 def test_noise_free_decay_rank_limit():
     rec, _, _ = _free_decay()
-    with pytest.raises(ValueError, match="numerical rank 4 .* use orders up to 4"):
-        era(rec, markov="free_decay", orders=[4, 8], n_block_rows=20, n_block_cols=100)
+    with pytest.warns(UserWarning, match="numerical rank 4 .* used orders 4..4"):
+        poles = era(rec, markov="free_decay", orders=[4, 8], n_block_rows=20, n_block_cols=100)
+    assert poles.meta["orders_used"] == [4] and set(poles.orders) == {4}
 
 
 def test_era_free_decay_exact():

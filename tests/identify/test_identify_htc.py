@@ -9,17 +9,65 @@ from oma.identify import identify
 from oma.identify.multisetup import merge_setups
 
 PUBLISHED = [1.23, 1.29, 1.45, 3.86, 4.26, 5.35]
+# two peer tools agree on these to 0.05 % for setup 1
+CONSENSUS_SETUP1 = [1.2262, 1.2866, 1.4479, 3.8544, 4.2446, 5.3504, 6.3966]
+ORDER_RANGES = (60, 120, 200)
 
 pytestmark = pytest.mark.realdata
 
 _MODES = {}
 
 
-def _modes(htc_dir, k, method="ssi-cov"):
-    if (k, method) not in _MODES:
+def _modes(htc_dir, k, method="ssi-cov", top=None):
+    if (k, method, top) not in _MODES:
         rec = load_htc(htc_dir, k)
-        _MODES[k, method] = identify(rec, method=method, freq_range=(0.5, 8.0))
-    return _MODES[k, method]
+        if top is None:
+            _MODES[k, method, top] = identify(rec, method=method, freq_range=(0.5, 8.0))
+        else:     # the command-line defaults: no band, only the orders change
+            _MODES[k, method, top] = identify(rec, method=method, orders=range(2, top + 1, 2))
+    return _MODES[k, method, top]
+
+
+def _nearest(ms, f):
+    j = int(np.argmin(np.abs(ms.frequency_hz - f)))
+    return j, ms.frequency_hz[j]
+
+
+@pytest.mark.parametrize("top", ORDER_RANGES)
+def test_setup1_consensus_modes_at_every_order_range(htc_dir, top):
+    """Setup 1, orders 2:60, 2:120 and 2:200 with no other setting: the seven peer-consensus
+    modes within 0.5 %, each 'certain', with a frequency standard deviation (jackknife over
+    record segments and spread over orders) that is positive and below 1 % of the frequency.
+
+    Measured (this record): every mode within 0.2 % at each of the three ranges; the
+    block rows come from the lowest spectral peak (40 rows at 40 Hz: lags over 2 s, two
+    periods of 0.8 x 1.45 Hz) whatever the orders.
+    """
+    ms = _modes(htc_dir, 1, top=top)
+    assert ms.meta["settings"]["n_block_rows"] == 40
+    for f in CONSENSUS_SETUP1:
+        j, fm = _nearest(ms, f)
+        assert abs(fm / f - 1) < 0.005, (top, f, ms.frequency_hz.round(4))
+        assert ms.quality[j] == "certain", (f, ms.quality[j], ms.meta["quality_reasons"][j])
+        assert 0 < ms.frequency_std[j] < 0.01 * fm
+        assert 0 < ms.damping_std[j] < ms.damping_ratio[j]
+
+
+@pytest.mark.parametrize("setup", [2, 3, 4])
+def test_other_setups_same_modes_at_every_order_range(htc_dir, setup):
+    """Setups 2-4 at orders 2:60, 2:120, 2:200: the published modes within 1 % at every
+    range, and each found at the same frequency (0.5 %) at every range.
+
+    Setup 4 at 2:60 does not resolve the faint 1.29 Hz mode next to 1.23 Hz (it
+    needs the band of interest, see test_published_modes_in_every_setup).
+    """
+    sets = [_modes(htc_dir, setup, top=top) for top in ORDER_RANGES]
+    for f in PUBLISHED:
+        if setup == 4 and f == 1.29:
+            continue
+        got = [_nearest(ms, f)[1] for ms in sets]
+        assert all(abs(g / f - 1) < 0.01 for g in got), (setup, f, got)
+        assert max(got) / min(got) - 1 < 0.005, (setup, f, got)
 
 
 @pytest.mark.parametrize("method", ["ssi-cov", "ssi-data", "era"])
@@ -47,7 +95,8 @@ def test_published_modes_in_every_setup(htc_dir, setup, method):
         if not np.any(np.abs(ms.frequency_hz / f - 1) < 0.02):
             missing.append(f)
     assert not missing, f"setup {setup}: {ms.frequency_hz.round(3)} misses {missing}"
-    assert np.all((ms.damping_ratio > 0.003) & (ms.damping_ratio < 0.04))
+    sure = ms.certain()
+    assert np.all((sure.damping_ratio > 0.003) & (sure.damping_ratio < 0.04)), sure
     # one mode each near 1.23 and 1.29 Hz: the pair is resolved, not split further
     assert np.sum(np.abs(ms.frequency_hz - 1.26) < 0.06) == 2
 

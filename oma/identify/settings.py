@@ -1,0 +1,193 @@
+"""Settings of the state-space identifiers read from the record itself.
+
+- :func:`clean_record`: channels that cannot carry a mode (dead, flat, clipped,
+  from :meth:`Record.quality`) are left out, isolated spikes are detected by a
+  robust MAD test and replaced by the straight line between their neighbours,
+  and a straight line (DC offset and linear drift) is removed from every channel.
+- :func:`record_band`: the band that holds the record's vibration energy, and
+  its lowest spectral peak, from the channel-normalised average PSD.
+- :func:`block_rows_for`: block rows from the lowest frequency of interest and
+  the sampling rate, raised when the model orders need more.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..core import Record
+from ._common import default_block_rows
+
+__all__ = ["clean_record", "record_band", "block_rows_for", "find_spikes"]
+
+#: robust z-score (|x - median| / (1.4826 MAD)) above which a sample is a spike candidate
+SPIKE_Z = 15.0
+#: longest run of candidate samples that still counts as a spike (longer runs are events)
+SPIKE_MAX_RUN = 3
+
+
+def find_spikes(x: np.ndarray, *, z: float = SPIKE_Z, max_run: int = SPIKE_MAX_RUN) -> np.ndarray:
+    """Indices of isolated spikes in one channel.
+
+    A sample is a spike when its robust z-score ``|x - median| / (1.4826
+    MAD)`` exceeds ``z`` (15 by default: a Gaussian sample does so with
+    probability 1e-50) and it belongs to a run of at most ``max_run`` such
+    samples (a longer run is an event, e.g. an impact, not a spike).  At most
+    0.1 % of the samples are reported; beyond that the channel is impulsive,
+    not spiky, and nothing is reported.
+
+    Returns
+    -------
+    ndarray of int
+    """
+    x = np.asarray(x, dtype=float)
+    med = np.median(x)
+    mad = 1.4826 * np.median(np.abs(x - med))
+    if not np.isfinite(mad) or mad <= 0:
+        return np.zeros(0, dtype=np.int64)
+    cand = np.abs(x - med) > z * mad
+    if not cand.any() or cand.sum() > max(3, 1e-3 * x.size):
+        return np.zeros(0, dtype=np.int64)
+    padded = np.concatenate(([0], cand.astype(np.int8), [0]))
+    d = np.diff(padded)
+    starts, ends = np.flatnonzero(d == 1), np.flatnonzero(d == -1)
+    keep = [np.arange(a, b) for a, b in zip(starts, ends) if b - a <= max_run]
+    return np.concatenate(keep).astype(np.int64) if keep else np.zeros(0, dtype=np.int64)
+
+
+def clean_record(record: Record, *, min_channels: int = 1) -> tuple[Record, dict]:
+    """The record the identifiers should see, and what was changed.
+
+    Parameters
+    ----------
+    record : Record
+    min_channels : int
+        Fewest sound channels the method needs; fewer raise ValueError naming
+        the flagged channels.
+
+    Returns
+    -------
+    (Record, dict)
+        The cleaned record and ``{'excluded_channels': {name: reason},
+        'spikes': {name: [sample indices]}, 'detrended': True}``.
+
+    Notes
+    -----
+    Flagged channels: dead (constant), clipped (a run at its extreme, see
+    :meth:`Record.quality`), and channels whose standard deviation is below
+    1e-6 of the median channel's (numerically dead).  Spikes: see
+    :func:`find_spikes`; each is replaced by the line between the samples
+    around it, so it adds no broadband energy to the correlations or spectra.
+    """
+    data = np.asarray(record.data, dtype=float)
+    excluded: dict[str, str] = {}
+    for flag in record.quality():
+        if flag.kind in ("dead", "clipped", "flat") and flag.channel not in excluded:
+            excluded[flag.channel] = f"{flag.kind}: {flag.detail}"
+    std = data.std(axis=1)
+    finite = np.isfinite(std)
+    ref = np.median(std[finite & (std > 0)]) if np.any(finite & (std > 0)) else 0.0
+    for name, sd in zip(record.channels, std):
+        if name not in excluded and np.isfinite(sd) and ref > 0 and sd < 1e-6 * ref:
+            excluded[name] = f"dead: standard deviation {sd:.3g}, 1e-6 of the median channel's"
+    keep = [c for c in record.channels if c not in excluded]
+    if len(keep) < min_channels:
+        raise ValueError(f"only {len(keep)} sound channel(s) remain for a method that needs "
+                         f"{min_channels}; left out: "
+                         + "; ".join(f"{k} ({v})" for k, v in excluded.items())
+                         + ". Repair or replace those channels")
+    rec = record.select(keep) if excluded else record
+    data = np.array(rec.data, dtype=float)
+    spikes: dict[str, list[int]] = {}
+    if np.all(np.isfinite(data)):
+        n = data.shape[1]
+        for r, name in enumerate(rec.channels):
+            idx = find_spikes(data[r])
+            if idx.size == 0:
+                continue
+            spikes[name] = idx.tolist()
+            good = np.ones(n, dtype=bool)
+            good[idx] = False
+            data[r, idx] = np.interp(idx, np.flatnonzero(good), data[r, good])
+        t = np.arange(n, dtype=float)
+        tc = t - t.mean()
+        slope = (data - data.mean(axis=1, keepdims=True)) @ tc / np.dot(tc, tc)
+        data = data - data.mean(axis=1, keepdims=True) - slope[:, None] * tc[None, :]
+    rec = rec.with_data(data, step={"step": "identify: clean", "excluded": list(excluded),
+                                    "spikes": {k: len(v) for k, v in spikes.items()},
+                                    "detrend": "linear"})
+    return rec, {"excluded_channels": excluded, "spikes": spikes, "detrended": True}
+
+
+def record_band(record: Record) -> dict:
+    """Band holding the vibration energy of a record, and its lowest spectral peak.
+
+    The PSD of every channel (Welch, Hann, segments of the largest power of
+    two up to an eighth of the record and 8192 samples) is normalised by the
+    channel's power and averaged over channels.  The noise floor is the
+    median of that average above 0.75 x Nyquist; ``f_high`` is the
+    frequency below which 99.9 % of the power more than 10 x that floor lies;
+    ``f_peak`` is the lowest peak at least 3 dB prominent and within 30 dB of
+    the largest, above 4 frequency lines.
+
+    Returns
+    -------
+    dict
+        ``{'f_low_peak': Hz or None, 'f_high': Hz, 'nperseg': int}``.
+    """
+    from scipy.signal import find_peaks, welch
+
+    data = np.asarray(record.data, dtype=float)
+    n = data.shape[1]
+    nper = int(min(8192, 2 ** np.floor(np.log2(max(n // 8, 64)))))
+    nper = min(nper, n)
+    f, p = welch(data, fs=record.fs, nperseg=nper, axis=1)
+    tot = p.sum(axis=1, keepdims=True)
+    p = p / np.where(tot > 0, tot, 1.0)
+    a = p.mean(axis=0)
+    upper = f > 0.75 * f[-1]
+    floor = np.median(a[upper]) if upper.any() else 0.0
+    ex = np.maximum(a - 10 * floor, 0.0)
+    if ex.sum() > 0:
+        c = np.cumsum(ex) / ex.sum()
+        f_high = float(f[min(np.searchsorted(c, 0.999), f.size - 1)])
+    else:
+        f_high = float(f[-1])
+    la = 10 * np.log10(a + 1e-300)
+    lo_line = 4 * record.fs / nper
+    pk, _ = find_peaks(la, prominence=3.0)
+    pk = pk[(f[pk] > lo_line) & (la[pk] >= la[f > lo_line].max() - 30.0)] if pk.size else pk
+    return {"f_low_peak": float(f[pk[0]]) if pk.size else None, "f_high": f_high,
+            "nperseg": nper}
+
+
+def block_rows_for(fs: float, f_low: float | None, max_order: int, n_refs: int,
+                   n_channels: int, n_samples: int, *, periods: float = 2.0,
+                   max_columns: int = 1500) -> tuple[int, str]:
+    """Block rows for SSI-cov / ERA from the lowest frequency of interest.
+
+    ``i = ceil(periods / 2 * fs / f_low)``: the 2i - 1 correlation lags span
+    ``periods`` periods of ``f_low``, raised to what ``max_order`` needs
+    (:func:`~oma.identify._common.default_block_rows`) and capped so that the
+    Hankel matrix has at most ``max_columns`` columns (unless the orders need
+    more) and the record holds 10 x the lags.
+
+    Returns
+    -------
+    (int, str)
+        The block rows and the rule that set them.
+    """
+    base = default_block_rows(max_order, n_refs, n_channels)
+    if f_low is None or not np.isfinite(f_low) or f_low <= 0:
+        return base, f"the model orders (max {max_order})"
+    want = int(np.ceil(0.5 * periods * fs / f_low))
+    cap = max(base, max_columns // max(n_refs, 1), 10)
+    cap = min(cap, max(base, (n_samples // 10 + 1) // 2))
+    i = int(min(max(base, want), cap))
+    if i == base and base >= want:
+        why = f"the model orders (max {max_order}); {want} rows span {periods:g} periods of {f_low:.3g} Hz"
+    elif i == want:
+        why = f"{periods:g} periods of the lowest frequency {f_low:.3g} Hz at {fs:g} Hz"
+    else:
+        why = (f"capped at {i} (Hankel size / record length); {want} rows would span "
+               f"{periods:g} periods of {f_low:.3g} Hz")
+    return i, why

@@ -1,0 +1,150 @@
+"""Standard deviations of identified frequencies and damping ratios.
+
+The statistical part comes from a delete-one-segment jackknife over the
+record (Efron 1982): the record is cut into k segments (8 by default), the
+lagged products of each segment are summed once, and for each j the
+correlations of the record without segment j, ``(S - S_j) / (N_lag - N_lag,j)``,
+give a block Hankel matrix whose SVD realises the system at the model order
+where each mode sits (the median order of its cluster).  Each mode is matched
+to the nearest pole (frequency and MAC) of that replicate, and
+
+    var_jack = (k - 1) / k * sum_j (theta_j - mean(theta))^2
+
+estimates the variance of the full-record estimate (each replicate uses
+(k - 1) / k of the data, so its bias is that of the full record).  The
+replicates are SSI-cov realisations for every state-space method (ERA/NExT
+decomposes the same Hankel matrix of correlations; for SSI-data they stand in
+for its own, costlier, projection): k SVDs of the Hankel matrix, no new
+correlation pass.
+
+The reported standard deviation adds, in quadrature, the spread of the
+mode's poles over the model orders (the model-order part):
+``std = sqrt(var_jack + std_orders^2)``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..core import ModalSet, Record
+from ..signal._kernels import block_hankel_from_lags
+from ..signal.correlation import correlation, resolve_ref_channels
+from ._blas import single_blas_thread
+
+__all__ = ["jackknife_modes", "JACKKNIFE_SEGMENTS"]
+
+JACKKNIFE_SEGMENTS = 8
+
+
+def _segment_sums(y: np.ndarray, rows: np.ndarray, max_lag: int, k: int):
+    """Lagged-product sums and pair counts of each of k segments."""
+    n = y.shape[1]
+    edges = np.linspace(0, n, k + 1).astype(int)
+    sums, counts = [], []
+    for a, b in zip(edges[:-1], edges[1:]):
+        seg = Record(y[:, a:b], fs=1.0)
+        c = correlation(seg, max_lag=max_lag, ref_channels=rows.tolist(), estimator="biased")
+        m = b - a
+        sums.append(c.values * m)
+        counts.append(m - np.arange(max_lag + 1))
+    return np.array(sums), np.array(counts, dtype=float)
+
+
+@single_blas_thread()
+def jackknife_modes(record: Record, modes: ModalSet, *, n_block_rows: int, ref_channels=None,
+                    orders=None, n_segments: int = JACKKNIFE_SEGMENTS):
+    """Jackknife standard deviations of the modes of a record (see the module docstring).
+
+    Parameters
+    ----------
+    record : Record
+        The record the modes were identified from (after cleaning and
+        decimation; channels as ``modes.channels``).
+    modes : ModalSet
+        With ``meta['order_range']`` (from :func:`select_modes`).
+    n_block_rows : int
+        Block rows of the Hankel matrix (as in the identification).
+    ref_channels : optional
+        Reference channels (as in the identification).
+    orders : sequence of int, optional
+        The orders evaluated (the median order of each mode is snapped to them).
+    n_segments : int
+        k; fewer are used when a segment would hold less than 10 x the lags,
+        none (None returned) below 4.
+
+    Returns
+    -------
+    dict or None
+        ``{'frequency_std', 'damping_std', 'found' (fraction of replicates
+        that found the mode), 'n_segments'}`` (arrays over the modes), or None
+        when the record is too short for 4 segments.
+    """
+    from scipy.linalg import qr, solve_triangular
+
+    i = int(n_block_rows)
+    max_lag = 2 * i - 1
+    n = record.n_samples
+    k = min(int(n_segments), n // (10 * max_lag))
+    if k < 4 or modes.n_modes == 0:
+        return None
+    rows = resolve_ref_channels(record.channels, ref_channels)
+    y = np.asarray(record.data, dtype=float)
+    y = y - y.mean(axis=1, keepdims=True)
+    sums, counts = _segment_sums(y, rows, max_lag, k)
+    s_tot, c_tot = sums.sum(axis=0), counts.sum(axis=0)
+    n_ch = record.n_channels
+    rng = modes.meta.get("order_range") or []
+    ords_avail = np.asarray(sorted(orders)) if orders is not None else None
+    mode_orders = []
+    for m in range(modes.n_modes):
+        o = int(rng[m][1]) if m < len(rng) else int(ords_avail[-1] if ords_avail is not None
+                                                     else 2 * modes.n_modes + 2)
+        if ords_avail is not None:
+            o = int(ords_avail[np.argmin(np.abs(ords_avail - o))])
+        mode_orders.append(max(o, 2))
+    n_max = min(max(mode_orders), (i - 1) * n_ch, i * rows.size)
+    mode_orders = [min(o, n_max) for o in mode_orders]
+    f_rep = np.full((k, modes.n_modes), np.nan)
+    z_rep = np.full((k, modes.n_modes), np.nan)
+    fm, shp = modes.frequency_hz, modes.shapes
+    for j in range(k):
+        r = (s_tot - sums[j]) / (c_tot - counts[j])[:, None, None]
+        h = block_hankel_from_lags(np.ascontiguousarray(r), i, i, 1)
+        u, _, _ = np.linalg.svd(h, full_matrices=False)
+        u = u[:, :n_max]
+        q_, r_ = qr(u[:-n_ch], mode="economic")
+        mm = q_.T @ u[n_ch:]
+        for o in sorted(set(mode_orders)):
+            try:
+                a = solve_triangular(r_[:o, :o], mm[:o, :o], check_finite=False)
+                mu, psi = np.linalg.eig(a)
+            except (np.linalg.LinAlgError, ValueError):
+                continue
+            keep = mu.imag > 1e-12
+            lam = np.log(mu[keep]) * record.fs
+            phi = u[:n_ch, :o] @ psi[:, keep]
+            f = np.abs(lam) / (2 * np.pi)
+            z = -lam.real / np.abs(lam)
+            for m in np.flatnonzero(np.array(mode_orders) == o):
+                num = np.abs(phi.conj().T @ shp[:, m]) ** 2
+                den = np.sum(np.abs(phi) ** 2, axis=0) * np.sum(np.abs(shp[:, m]) ** 2)
+                mac = np.where(den > 0, num / np.where(den > 0, den, 1), 0.0)
+                df = np.abs(f - fm[m]) / fm[m]
+                score = df + (1 - mac)
+                if score.size == 0:
+                    continue
+                b = int(np.argmin(score))
+                if df[b] <= 0.05 and mac[b] >= 0.8 and z[b] > 0:
+                    f_rep[j, m], z_rep[j, m] = f[b], z[b]
+    found = np.mean(np.isfinite(f_rep), axis=0)
+
+    def jack(x):
+        out = np.full(x.shape[1], np.nan)
+        for m in range(x.shape[1]):
+            v = x[np.isfinite(x[:, m]), m]
+            if v.size >= 3:
+                out[m] = np.sqrt((v.size - 1) / v.size * np.sum((v - v.mean()) ** 2))
+        return out
+
+    return {"frequency_std": jack(f_rep), "damping_std": jack(z_rep), "found": found,
+            "n_segments": k}
