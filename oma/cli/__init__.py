@@ -46,8 +46,13 @@ def _version() -> str:
         return __version__
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The ``oma`` parser with every subcommand whose module exists."""
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The ``oma`` parser with every subcommand whose module exists.
+
+    With ``only`` (a command name), only that command's module is imported and
+    its parser built: running one command does not pay for the imports of the
+    others' ``add_parser``.
+    """
     from ._common import CONVENTION, HelpFormatter
 
     parser = argparse.ArgumentParser(
@@ -56,6 +61,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("-V", "--version", action="version", version=f"oma {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, module in COMMANDS.items():
+        if only is not None and name != only:
+            continue
         try:
             mod = importlib.import_module(f".{module}", __name__)
         except ModuleNotFoundError as exc:
@@ -99,8 +106,10 @@ def _os_error(exc: OSError) -> str:
 
 def main(argv=None) -> int:
     """Run ``oma`` with ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
-    parser = build_parser()
     argv = sys.argv[1:] if argv is None else list(argv)
+    first = next((a for a in argv if not a.startswith("-")), None)
+    only = first if (first in COMMANDS and argv and argv[0] == first) else None
+    parser = build_parser(only)
     if not argv:
         parser.print_usage(sys.stderr)
         print("oma: error: give a command (oma --help lists them)", file=sys.stderr)
