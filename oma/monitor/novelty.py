@@ -7,34 +7,38 @@ import numpy as np
 __all__ = ["fit_covariance", "hotelling_t2", "f_limit", "persistent_alarms"]
 
 
-def fit_covariance(residuals: np.ndarray, *, robust: bool = True, random_state: int = 0):
+def fit_covariance(residuals: np.ndarray, *, robust: bool = True, cut: float = 5.0):
     """Training covariance of the residuals (complete rows): location and covariance.
 
-    ``robust`` uses the minimum covariance determinant
-    (``sklearn.covariance.MinCovDet``, reweighted), so that a few bad training
-    records do not inflate it; else ``EmpiricalCovariance``.
+    With ``robust``, training records with a residual farther than ``cut``
+    robust standard deviations (1.4826 x MAD) from the track's median are left
+    out first, so a few bad training records do not inflate it; the covariance
+    of the others is the classical one (``sklearn.covariance.EmpiricalCovariance``).
+    (A minimum covariance determinant estimate, ``MinCovDet``, was tried: on
+    30-50 training records its consistency correction underestimates the
+    spread of new healthy records, so that a sixth of them exceeded a 1 %
+    threshold.)
 
     Returns
     -------
     (location, covariance, n_used)
     """
-    from sklearn.covariance import EmpiricalCovariance, MinCovDet
+    from sklearn.covariance import EmpiricalCovariance
 
     r = np.asarray(residuals, float)
     r = r[np.all(np.isfinite(r), axis=1)]
     p = r.shape[1]
+    if robust and r.shape[0] >= p + 2:
+        med = np.median(r, axis=0)
+        mad = 1.4826 * np.median(np.abs(r - med), axis=0)
+        keep = np.all(np.abs(r - med) <= cut * np.where(mad > 0, mad, np.inf), axis=1)
+        if keep.sum() >= p + 2:
+            r = r[keep]
     if r.shape[0] < p + 2:
         raise ValueError(f"only {r.shape[0]} training records have every track; the novelty "
                          f"covariance of {p} tracks needs {p + 2} or more (give more training "
                          "records)")
-    est = None
-    if robust and r.shape[0] >= 2 * p + 2:
-        try:
-            est = MinCovDet(random_state=random_state).fit(r)
-        except (ValueError, np.linalg.LinAlgError):
-            est = None
-    if est is None:
-        est = EmpiricalCovariance().fit(r)
+    est = EmpiricalCovariance().fit(r)
     cov = est.covariance_ + 1e-12 * np.trace(est.covariance_) / p * np.eye(p)
     return est.location_, cov, int(r.shape[0])
 
