@@ -1,0 +1,118 @@
+"""How the track hands an axle load to the deck: EN 1991-2 over the sleepers, a rail on
+elastic pads, point loads; the spread in the passage model and in the shape tables."""
+
+import importlib
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from oma.sim import BridgeModel, Parked, PassageModel, load_spread, simulate
+from oma.sim.track import LoadSpread, _boef_beta
+from oma.sim.vehicles import MovingForce, Train
+
+simulate_module = importlib.import_module("oma.sim.simulate")
+
+L, EI, M = 20.0, 5.0e9, 1.0e4
+P = 2.0e5
+
+
+def _ss_deflection(x, a):
+    """Simply supported beam, unit load at a, deflection (down positive) at x per EI."""
+    b = L - a
+    if x <= a:
+        return b * x * (L * L - b * b - x * x) / (6 * L)
+    return _ss_deflection(L - x, L - a)
+
+
+def test_en1991_distribution_sums_to_the_axle_load():
+    sp = load_spread("ballasted", 0.6)
+    off, w = sp  # unpacks as before
+    assert isinstance(sp, LoadSpread) and sp.kind == "sleepers"
+    assert_allclose(off, [-0.6, 0.0, 0.6])
+    assert_allclose(w, [0.25, 0.5, 0.25])
+    assert w.sum() == pytest.approx(1.0)
+    assert "EN 1991-2 6.3.6.2" in sp.description and "0.6 m" in sp.description
+    # and through the ballast at 4:1 (6.3.6.3): each sleeper's share over b + d/2
+    bal = load_spread("sleepers", 0.6, ballast_depth=0.4, sleeper_width=0.25)
+    assert bal.weights.sum() == pytest.approx(1.0)
+    assert bal.n_points == 15
+    assert np.sum(bal.weights[bal.offsets < -0.3]) == pytest.approx(0.25)
+    assert bal.extent == pytest.approx(0.6 + 0.45 * 2 / 5)
+    assert "6.3.6.3" in bal.description
+    # slab: rail on elastic pads (beam on elastic foundation)
+    slab = load_spread("slab", 0.6, rail_EI=6.4e6, foundation_modulus=1e8)
+    assert slab.weights.sum() == pytest.approx(1.0)
+    assert slab.offsets[np.argmax(slab.weights)] == 0.0
+    beta = _boef_beta(6.4e6, 1e8)
+    assert slab.extent == pytest.approx(0.6 * np.floor(2 * np.pi / beta / 0.6))
+    assert f"{1 / beta:.2f} m" in slab.description
+    none = load_spread("none")
+    assert_allclose(none.weights, [1.0]) and "point loads" in none.description
+    with pytest.raises(ValueError, match="sleeper_spacing=5 m is implausible"):
+        load_spread("sleepers", 5.0)
+    with pytest.raises(ValueError, match="sum to 0.9"):
+        LoadSpread([-0.6, 0.0, 0.6], [0.2, 0.5, 0.2])
+
+
+def test_spread_load_static_midspan_deflection_against_the_point_load():
+    """Parked axle at midspan: the spread deflects 1/2 w(L/2; L/2) + 1/4 (w(L/2; L/2 +- s))."""
+    b = BridgeModel.from_beam(L, EI, M, 0.02, n_modes=25)
+    force = Train("P", (MovingForce((0.0,), (P,)),))
+    mid = [("mid", L / 2, 0.0)]
+    base = PassageModel(b, force, Parked(L / 2))
+    point = simulate(base, fs=100.0, duration=0.1, sensors=mid, quantity="displacement")
+    spread = simulate(base.replace(load_spread=load_spread("sleepers", 0.6)), fs=100.0,
+                      duration=0.1, sensors=mid, quantity="displacement")
+    w_point = P * _ss_deflection(L / 2, L / 2) / EI
+    w_spread = P / EI * (0.5 * _ss_deflection(L / 2, L / 2) + 0.25 * _ss_deflection(L / 2, L / 2 - 0.6)
+                         + 0.25 * _ss_deflection(L / 2, L / 2 + 0.6))
+    assert -point.record.data[0, -1] == pytest.approx(w_point, rel=2e-3)
+    assert -spread.record.data[0, -1] == pytest.approx(w_spread, rel=2e-3)
+    assert w_spread < w_point  # and the difference is what the closed form says
+    assert (point.record.data[0, -1] - spread.record.data[0, -1]) == pytest.approx(
+        -(w_point - w_spread), rel=5e-2)
+
+
+def test_spread_filters_the_moving_load_acceleration():
+    """A fast point load excites the high modes at entry; the spread over the sleepers
+    lowers them (3-point transfer 1/2 + 1/2 cos(2 pi f s / v) < 1 for each mode)."""
+    b = BridgeModel.from_beam(L, EI, M, 0.02, max_frequency=120.0)
+    force = Train("P", (MovingForce((0.0, -3.0), (P, P)),))
+    m = PassageModel(b, force, 80.0)
+    kw = dict(fs=1000.0, duration=0.6, sensors=[("q", L / 4, 0.0)])
+    a_point = simulate(m, **kw).record.data[0]
+    a_spread = simulate(m.replace(load_spread=load_spread("sleepers", 0.6)), **kw).record.data[0]
+    assert np.std(a_spread) < np.std(a_point)
+
+
+def test_shifted_table_agrees_with_the_exact_sum(monkeypatch):
+    b = BridgeModel.from_beam(L, EI, M, 0.02, n_modes=6)
+    slab = load_spread("slab", 0.6, dx=0.1)
+    assert slab.n_points > simulate_module._EXACT_SPREAD_POINTS
+    fast = simulate_module.shape_table(b, 0.0, slab)
+    monkeypatch.setattr(simulate_module, "_EXACT_SPREAD_POINTS", 10 ** 6)
+    exact = simulate_module.shape_table(b, 0.0, slab)
+    # the shapes themselves: within the linear interpolation the kernels use anyway
+    assert np.abs(fast[0] - exact[0]).max() < 1e-4 * np.abs(exact[0]).max()
+    # the slopes and curvatures jump at the supports (zero off the span): equal but there
+    for d in (1, 2):
+        rms = np.sqrt(np.mean((fast[d] - exact[d]) ** 2, axis=0))
+        assert np.all(rms < 1e-2 * np.sqrt(np.mean(exact[d] ** 2, axis=0)))
+    assert fast[3:] == exact[3:]
+    # the default slab spread samples the rail supports: few points, the exact sum
+    assert load_spread("slab", 0.6).n_points <= 16
+
+
+def test_passage_model_carries_the_spread_and_says_it():
+    b = BridgeModel.from_beam(L, EI, M, 0.02)
+    force = Train("P", (MovingForce((0.0,), (P,)),))
+    m = PassageModel(b, force, 40.0)
+    assert m.load_spread is None and "point loads" in m.load_distribution
+    m2 = m.replace(load_spread=([-0.6, 0.0, 0.6], [0.25, 0.5, 0.25]))
+    assert isinstance(m2.load_spread, LoadSpread)
+    m3 = m.replace(load_spread=load_spread("ballasted"))
+    assert "EN 1991-2" in m3.load_distribution and "EN 1991-2" in m3.description
+    assert "40 m/s" in m3.description and "moving forces" in m3.description
+    with pytest.raises(ValueError, match="load_spread weights sum to 0.9"):
+        m.replace(load_spread=([-0.6, 0.0, 0.6], [0.2, 0.5, 0.2]))
