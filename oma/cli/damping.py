@@ -59,6 +59,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--modal-set", metavar="FILE", default=None,
                    help="identified modes (JSON or HDF5 written by oma identify): a fit more "
                         "than 3 %% from every mode is rated uncertain")
+    p.add_argument("--lines", nargs="+", metavar="HZ", default=["16.7", "50", "60"],
+                   help="electrical line frequencies kept out of the automatic bands, with "
+                        "their harmonics (odd ones below 40 Hz); 'none' for none")
     p.add_argument("--keep-flagged", action="store_true",
                    help="fit channels that the quality check flags (dead, clipped, spikes) too")
     p.add_argument("--fs", type=float, metavar="HZ", default=None,
@@ -143,6 +146,9 @@ def _cli_advice(msg: str) -> str:
     """Read errors speak of the Python call; on the command line the option is --fs."""
     msg = re.sub(r"(e\.g\. )?read\(path, fs=[^)]*\)", "--fs HZ", msg)
     msg = msg.replace("fs=<Hz>", "--fs HZ")
+    msg = re.sub(r"\bgive t_exit\b", "give --t-exit", msg)
+    msg = re.sub(r"give t_entry/t_exit", "give --t-entry/--t-exit", msg)
+    msg = msg.replace("t_exit=0 or free_decay=True", "--t-exit 0 or --free-decay")
     return msg
 
 
@@ -179,6 +185,14 @@ def run(args) -> int:
             raise FileNotFoundError(f"--modal-set {args.modal_set}: no such file")
         modes = ModalSet.load(args.modal_set)
     read_kw = _read_options(args)
+    if [v.lower() for v in args.lines] == ["none"]:
+        lines = ()
+    else:
+        try:
+            lines = tuple(float(v) for v in args.lines)
+        except ValueError:
+            raise ValueError(f"--lines {' '.join(args.lines)}: give frequencies in Hz, e.g. "
+                             "--lines 16.7 50, or --lines none") from None
     results = []
     for i, f in enumerate(args.files):
         path = Path(f)
@@ -194,12 +208,16 @@ def run(args) -> int:
                                   span=args.span, train_length=args.train_length,
                                   margin=args.margin, free_decay=args.free_decay,
                                   exclude_flagged=not args.keep_flagged, modes=modes,
+                                  lines=lines,
                                   name=str(f), on_error="record")
         except (ValueError, KeyError, FileNotFoundError) as exc:
             msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
             res = PassageDamping(None, [], [], [], str(f), speed[i], float("nan"),
                                  {"method": args.method}, (), msg)
         if res.error:
+            res = PassageDamping(res.segments, [], [], [], res.name, res.speed, float("nan"),
+                                 dict(res.meta), res.notes, _cli_advice(res.error),
+                                 res.excluded)
             print(f"oma damping: {f}: {res.error}", file=sys.stderr)
         results.append(res)
     if not any(r.ok for r in results):

@@ -36,12 +36,20 @@ LINE_FREQUENCIES = (16.7, 50.0, 60.0)
 
 
 def electrical_lines(fmax: float, base=LINE_FREQUENCIES) -> np.ndarray:
-    """Every harmonic ``k * f`` (k = 1, 2, ...) of the line frequencies ``base`` up to ``fmax``, Hz."""
+    """The harmonics of the line frequencies ``base`` up to ``fmax``, Hz.
+
+    Mains (50, 60 Hz, and any base of 40 Hz or more): every harmonic ``k f``;
+    traction current (16.7 Hz, any base below 40 Hz): its odd harmonics
+    (16.7, 50.1, 83.5, ... Hz), the ones a railway supply carries.
+    """
     out = []
     for f0 in base:
         f0 = float(f0)
         if f0 > 0:
-            out.extend(f0 * np.arange(1, int(fmax // f0) + 1))
+            k = np.arange(1, int(fmax // f0) + 1)
+            if f0 < 40.0:
+                k = k[k % 2 == 1]
+            out.extend(f0 * k)
     return np.unique(np.round(np.asarray(out, dtype=np.float64), 6))
 
 
@@ -435,24 +443,48 @@ def _passage_damping(passage, band, n_modes, method, t_entry, t_exit, speed, spa
         raise TypeError(f"passage must be a Record or PassageSegments, got "
                         f"{type(passage).__name__}")
     record = seg.record if seg is not None else passage
-    notes, excluded = [], []
+    notes, excluded, spike_kept = [], [], []
     if exclude_flagged:
         q = record.quality()
         flagged = [c for c in q.channels() if c in record.channels]
+        kinds = {}
+        for fl in q:
+            kinds.setdefault(fl.channel, set()).add(fl.kind)
+        if flagged and all(c in flagged for c in record.channels):
+            # spikes alone are isolated samples: rather than nothing, fit those channels
+            spiky = [c for c in flagged if kinds.get(c) == {"spike"}]
+            if spiky:
+                notes.append("every channel is flagged; kept those flagged only for spikes: "
+                             + ", ".join(spiky))
+                spike_kept.extend(spiky)
+                flagged = [c for c in flagged if c not in spiky]
         if flagged:
             kept = [c for c in record.channels if c not in flagged]
             if not kept:
                 raise ValueError(f"every channel is flagged by the record's quality check "
-                                 f"({'; '.join(str(f) for f in q)}); nothing to fit")
-            why = {}
-            for fl in q:
-                why.setdefault(fl.channel, fl.kind)
-            notes.append("left out of the fits: " + ", ".join(f"{c} ({why[c]})"
-                                                               for c in flagged))
+                                 f"({'; '.join(str(f) for f in q)}); nothing to fit (repair "
+                                 "the record, or keep the flagged channels)")
+            notes.append("left out of the fits: " + ", ".join(
+                f"{c} ({', '.join(sorted(kinds.get(c, {'flagged'})))})" for c in flagged))
             excluded = flagged
             record = record.select(channels=kept)
             if seg is not None:
                 seg = seg.cut(record)
+    units = list(record.units)
+    if len(set(units)) > 1:
+        # one fit, one physical quantity: accelerations when there are any
+        acc = [c for c, u in zip(record.channels, units) if u in ("m/s^2", "m/s2", "g")]
+        if not acc:
+            common = max(set(units), key=units.count)
+            acc = [c for c, u in zip(record.channels, units) if u == common]
+        other = [c for c in record.channels if c not in acc]
+        notes.append("channels in other units than the fitted ones left out: "
+                     + ", ".join(f"{c} ({u})" for c, u in zip(record.channels, units)
+                                 if c in other))
+        excluded = list(excluded) + other
+        record = record.select(channels=acc)
+        if seg is not None:
+            seg = seg.cut(record)
     if seg is None:
         seg = segment_passage(record, t_entry=t_entry, t_exit=t_exit, speed=speed, span=span,
                               train_length=train_length, margin=margin, min_free=min_free,
@@ -517,6 +549,9 @@ def _passage_damping(passage, band, n_modes, method, t_entry, t_exit, speed, spa
             from .trust import rate_fit
 
             est = rate_fit(est, decay, modes=modes, later=later, single=single)
+            if spike_kept and est.quality == "good":
+                est = est.with_quality("uncertain", (f"fitted on channels the quality check "
+                                                     f"flags for spikes ({', '.join(spike_kept)})",))
             got.append((est, decay, t_fit))
         spread = np.nan
         if len(got) > 1:

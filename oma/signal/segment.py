@@ -199,7 +199,10 @@ def segment_passage(record: Record, *, t_entry: float | None = None, t_exit: flo
 
     free_decay : bool
         The record is a free decay from its first sample (an impact or a
-        release test): same as ``t_entry = t_exit = 0``.
+        release test): same as ``t_entry = t_exit = 0``.  The decay then
+        starts (plus ``margin``) at the record's largest deviation from its
+        median when that lies in the first fifth of the record (the blow of
+        an impact test), else at the first sample.
 
     Returns
     -------
@@ -225,7 +228,14 @@ def segment_passage(record: Record, *, t_entry: float | None = None, t_exit: flo
             raise ValueError(f"t_entry={t_entry:g} s with a pure free decay (free_decay=True or "
                              "t_exit=0): the decay starts at the first sample; omit t_entry")
         t_end = duration if t_end is None else min(float(t_end), duration)
-        t_free = check_nonnegative(margin, "margin")
+        # an impact: the decay starts at the blow (the largest deviation from the median,
+        # when it lies in the first fifth of the record); a release test: at the first sample
+        x = np.asarray(record.data)
+        dev = np.max(np.abs(x - np.median(x, axis=1, keepdims=True)), axis=0)
+        i_peak = int(np.argmax(dev))
+        t_peak = i_peak / record.fs if i_peak < 0.2 * x.shape[1] else 0.0
+        meta["t_peak"] = t_peak
+        t_free = t_peak + check_nonnegative(margin, "margin")
         if t_end - t_free < min_free:
             raise ValueError(f"the free decay lasts {max(t_end - t_free, 0):.3f} s, less than "
                              f"min_free={min_free:g} s; use a longer record (or lower min_free)")
