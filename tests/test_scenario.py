@@ -312,3 +312,127 @@ def test_sample_scenario_loads():
     s = load_scenario(f)
     assert s.n_passages == 2 and s.span == 15.0
     assert s.passage_train(1).n_axles == 16
+
+
+# ------------------------------------------------------------------ [track]
+TRACK_DOC = """
+[track]
+kind = "ballasted"
+sleeper_spacing = 0.6
+"""
+
+
+def _with_track(table):
+    return _edit(FULL, "[bridge]", textwrap.dedent(table) + "\n[bridge]")
+
+
+def test_track_table_of_the_contract_parses(tmp_path):
+    from oma.sim.track import LoadSpread
+
+    s = load_scenario(_setup(tmp_path, _with_track(TRACK_DOC)))
+    assert (s.track.kind, s.track.sleeper_spacing) == ("ballasted", 0.6)
+    sp = s.track.load_spread()
+    assert isinstance(sp, LoadSpread)
+    assert_allclose(sp.weights, [0.25, 0.5, 0.25]) and sp.weights.sum() == pytest.approx(1.0)
+    assert "EN 1991-2" in s.track.description
+    # no [track]: ballasted at 0.6 m, as the contract says
+    d = load_scenario(_setup(tmp_path))
+    assert d.track.kind == "ballasted" and d.track.sleeper_spacing == 0.6
+    slab = load_scenario(_setup(tmp_path, _with_track(
+        '[track]\nkind = "slab"\nrail_EI = 6.4e6\nfoundation_modulus = 1.0e8\n')))
+    assert slab.track.load_spread().kind == "boef"
+    assert "elastic foundation" in slab.track.description
+    slab_default = load_scenario(_setup(tmp_path, _with_track('[track]\nkind = "slab"\n')))
+    assert_allclose(slab_default.track.load_spread().weights, slab.track.load_spread().weights,
+                    rtol=2e-2, atol=1e-3)  # the default rail is a UIC 60 (EI 6.4155e6)
+    none = load_scenario(_setup(tmp_path, _with_track('[track]\nkind = "none"\n')))
+    assert none.track.load_spread().n_points == 1
+    bal = load_scenario(_setup(tmp_path, _with_track('[track]\nballast_depth = 0.35\n')))
+    assert bal.track.load_spread().n_points == 15
+
+
+@pytest.mark.parametrize("table, message", [
+    ('[track]\nkind = "ballast"\n', r"track\.kind: 'ballast' must be one of 'ballasted', 'slab', 'none'"),
+    ('[track]\nsleeper_spacing = -0.6\n', r"track\.sleeper_spacing: -0.6 must be > 0 \(m\)"),
+    ('[track]\nsleeper_spacing = 6.0\n', r"track\.sleeper_spacing: 6 m is implausible"),
+    ('[track]\nrail_EI = 6.4e6\n', r"track\.rail_EI: rail_EI belongs to kind = \"slab\""),
+    ('[track]\nkind = "slab"\nfoundation_modulus = "soft"\n',
+     r"track\.foundation_modulus: 'soft' must be a number \(N/m\^2\)"),
+    ('[track]\nkind = "none"\nballast_depth = 0.3\n', r"track\.ballast_depth: ballast_depth belongs"),
+    ('[track]\nspacing = 0.6\n', r"track: unknown key 'spacing'"),
+])
+def test_bad_track_names_file_and_field(tmp_path, table, message):
+    with pytest.raises(ValueError, match=r"campaign\.toml: " + message):
+        load_scenario(_setup(tmp_path, _with_track(table)))
+
+
+def test_passage_model_spreads_the_loads_as_the_track_says(tmp_path):
+    from oma.sim import BridgeModel
+
+    s = load_scenario(_setup(tmp_path))
+    b = BridgeModel.from_beam(15.0, 2e9, 12000.0, 0.02, decks=(("A", -1.4), ("B", 1.4)))
+    m = s.passage_model(1, b)
+    assert m.load_spread is not None and m.load_spread.kind == "sleepers"
+    assert "EN 1991-2" in m.description and m.meta["load_distribution"] == m.load_distribution
+    assert m.speed == 53.0 and m.track_y == -1.4 and m.t_entry == 1.5
+    assert s.passage_model(1, b, load_spread=None).load_spread is None
+    none = load_scenario(_setup(tmp_path, _with_track('[track]\nkind = "none"\n')))
+    assert "point loads" in none.passage_model(2, b).load_distribution
+
+
+# ------------------------------------------------------------------ [bridge.continuous]
+def _continuous(spans="[15.0, 18.0, 15.0]", extra=""):
+    """FULL with its span replaced by a [bridge.continuous] table (``extra`` keys in [bridge])."""
+    text = _edit(FULL, "[bridge]\nspan = 15.0\n", f"[bridge]\n{extra}")
+    return _edit(text, "[[sensors]]", f"[bridge.continuous]\nspans = {spans}\n\n[[sensors]]")
+
+
+def test_continuous_girder_parses_and_builds(tmp_path):
+    text = _edit(_continuous(), "x = 7.5", "x = 40.0")  # a sensor on the third span
+    s = load_scenario(_setup(tmp_path, text))
+    assert s.bridge.continuous and s.bridge.spans == (15.0, 18.0, 15.0) and s.span == 48.0
+    assert s.sensors["B1"].position[0] == 40.0
+    with_beam = _edit(text, "[ambient]", "[bridge.beam]\nEI = 1e10\nm = 1e4\nzeta = 0.02\n\n[ambient]")
+    s2 = load_scenario(_setup(tmp_path, with_beam))
+    b = s2.bridge_model()
+    assert b.continuous and b.spans == (15.0, 18.0, 15.0)
+    assert b.shape([15.0, 33.0]).max() < 1e-3  # the intermediate supports
+    assert load_scenario(_setup(tmp_path, _continuous(extra="span = 48.0\n"))).span == 48.0
+
+
+@pytest.mark.parametrize("spans, extra, message", [
+    ("[15.0]", "", r"bridge\.continuous\.spans: \[15\.0\] must be an array of at least two"),
+    ("[15.0, -18.0]", "", r"bridge\.continuous\.spans\[2\]: -18.0 must be > 0 \(m\)"),
+    ("[15.0, 18.0]", "span = 40.0\n", r"bridge\.span: span=40.0 m disagrees with the sum"),
+    ("[15.0, 18.0]", "[[bridge.spans]]\nlength = 33.0\n[bridge.more]\n", None),
+])
+def test_bad_continuous_names_file_and_field(tmp_path, spans, extra, message):
+    if message is None:  # [[bridge.spans]] and [bridge.continuous] together
+        text = FULL.replace("[bridge]\nspan = 15.0\n", "[bridge]\n") + \
+            f"\n[[bridge.spans]]\nlength = 33.0\n\n[bridge.continuous]\nspans = {spans}\n"
+        message = r"bridge\.continuous: give either \[\[bridge\.spans\]\]"
+    else:
+        text = _continuous(spans, extra)
+    with pytest.raises(ValueError, match=r"campaign\.toml: " + message):
+        load_scenario(_setup(tmp_path, text))
+
+
+def test_sensor_off_every_span_names_file_and_sensor(tmp_path):
+    text = _edit(_continuous(), "x = 7.5", "x = 50.0")
+    with pytest.raises(ValueError, match=r"campaign\.toml: sensors\[2\] \(B1\)\.x: sensor 'B1' at "
+                                         r"x=50.0 m lies off every span"):
+        load_scenario(_setup(tmp_path, text))
+
+
+# ------------------------------------------------------------------ implausible inputs
+@pytest.mark.parametrize("old, new, message", [
+    ("speed = 53.0", "speed = 530.0", r"passages\[1\]\.speed: 530 m/s is above the limit of 150 m/s"),
+    ("speed = 53.0", "speed = 0.0", r"passages\[1\]\.speed: 0.0 must be > 0"),
+    ("t_entry = 1.5", "t_entry = 1.5\nacceleration = 9.0",
+     r"passages\[1\]\.acceleration: 9 m/s\^2 is beyond the limit of \+-5 m/s\^2"),
+    ("[ambient]", "[bridge.beam]\nEI = 1e10\nm = 1e4\nzeta = 0.02\nmax_frequency = 1e9\n\n[ambient]",
+     r"bridge\.beam\.max_frequency: 1e\+09 Hz is above the limit of 500 Hz"),
+])
+def test_implausible_inputs_refused_with_the_limit(tmp_path, old, new, message):
+    with pytest.raises(ValueError, match=r"campaign\.toml: " + message):
+        load_scenario(_setup(tmp_path, _edit(FULL, old, new)))
