@@ -262,11 +262,15 @@ class Record:
         """Merge a sensor layout (see :class:`oma.core.SensorLayout`) into this record.
 
         Channels named in the layout get its position and direction; the others
-        keep theirs.
+        keep theirs.  A layout that names none of the channels is a ValueError.
         """
         pos = np.array(self._positions)
         dirs = list(self._directions)
         units = list(self._units)
+        if not any(layout.get(name) is not None for name in self._channels):
+            raise ValueError(f"the sensor layout matches no channel of the record: it names "
+                             f"{list(layout.names)[:12]}, the record's channels are "
+                             f"{list(self._channels)[:12]}; rename the sensors or the channels")
         for i, name in enumerate(self._channels):
             sensor = layout.get(name)
             if sensor is None:
@@ -312,7 +316,11 @@ class Record:
             Channel names, in the order wanted.
         time : (float, float), optional
             ``(t_start, t_end)`` in seconds from the first sample; samples with
-            ``t_start <= t < t_end`` are kept.  ``t0`` is moved to the new start.
+            ``t_start <= t < t_end`` are kept.  ``t0`` is moved to the new start
+            (a datetime by the offset; an offset in s, taken as 0 when it was
+            unknown, so that the time axes of the pieces continue), and a
+            ``select`` step with the window and its first sample is added to
+            :attr:`provenance`.
         """
         rows = slice(None)
         kw = {}
@@ -337,10 +345,11 @@ class Record:
             cols = slice(i1, i2)
             if isinstance(self._t0, _dt.datetime):
                 kw["t0"] = self._t0 + _dt.timedelta(seconds=i1 / self._fs)
-            elif self._t0 is not None:
-                kw["t0"] = float(self._t0) + i1 / self._fs
-            else:
-                kw["t0"] = None
+            else:  # an offset in s, from 0 when the start was unknown: time axes continue
+                kw["t0"] = (0.0 if self._t0 is None else float(self._t0)) + i1 / self._fs
+            kw["provenance"] = self._provenance + ({
+                "step": "select", "time": [t1, t2], "first_sample": i1,
+                "n_samples": i2 - i1, "t_start": i1 / self._fs},)
         data = self._data[rows][:, cols] if isinstance(rows, list) else self._data[:, cols]
         return self._replace(data=data, **kw)
 

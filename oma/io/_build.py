@@ -20,7 +20,7 @@ import numpy as np
 
 from ..core.layout import SensorLayout
 from ..core.record import Record
-from ..core.units import normalise_unit, to_si
+from ..core.units import canonical_unit, normalise_unit, to_si
 from ._errors import QualityWarning, ReadError
 
 __all__ = ["Raw", "finish", "COMMON_OPTIONS", "unit_alias"]
@@ -31,22 +31,18 @@ COMMON_OPTIONS = ("fs", "channels", "units", "sensitivity", "layout", "resample"
 #: relative tolerance on each time step before the time stamps count as non-uniform
 TIME_TOLERANCE = 0.01
 
-# spellings met in field files that oma.core.units does not list
-_UNIT_ALIASES = {"um/m": "ustrain", "µm/m": "ustrain", "μm/m": "ustrain", "mm/m": None,
-                 "microstrain": "ustrain", "volts": "V", "mvolts": "mV", "sec": "s"}
-
-
 def unit_alias(unit):
-    """Map a unit spelling found in a file to one :func:`oma.core.units.to_si` knows."""
+    """A unit spelling found in a file, in the canonical spelling of :mod:`oma.core.units`.
+
+    Unknown spellings come back stripped (the conversion then names them).
+    """
     if unit is None:
         return None
     u = str(unit).strip()
-    key = u.lower().replace(" ", "")
-    if key in _UNIT_ALIASES and _UNIT_ALIASES[key] is not None:
-        return _UNIT_ALIASES[key]
-    if key in ("m/s²", "m/s**2"):
-        return "m/s^2"
-    return u
+    try:
+        return canonical_unit(u)
+    except ValueError:
+        return u
 
 
 @dataclass

@@ -199,3 +199,33 @@ def test_zip_and_gz_stream_regular_records(tmp_path, record):
     with zipfile.ZipFile(zz, "w") as zf:
         zf.write(gz, "r.csv.gz")
     assert read(zz) == record
+
+
+def test_layout_matching_no_channel_is_an_error(tmp_path):
+    p = _write(tmp_path, "time,A1,A2\n0,1,2\n0.01,2,1\n0.02,1,2\n")
+    lay = _write(tmp_path, "name,x,y,z\nS1,1,0,0\nS2,2,0,0\n", "lay.csv")
+    with pytest.raises(ReadError, match=r"the sensor layout matches no channel of the file: it names "
+                                        r"\['S1', 'S2'\], the file's channels are \['A1', 'A2'\]"):
+        read(p, layout=lay)
+
+
+@pytest.mark.parametrize("unit,factor", [("MV", None), ("Mg", None), ("M", None),
+                                         ("cm/s2", 1e-2), ("µε", 1e-6), ("in/s²", 0.0254)])
+def test_header_units_case_sensitive_and_aliases(tmp_path, unit, factor):
+    p = _write(tmp_path, f"time,A1 [{unit}]\n0,1\n0.01,2\n0.02,3\n")
+    if factor is None:
+        with pytest.raises(ReadError, match="case-sensitive"):
+            read(p, sensitivity="10 V/g")
+    else:
+        np.testing.assert_allclose(read(p).channel("A1"), np.array([1, 2, 3]) * factor)
+
+
+def test_spike_in_a_file_is_reported_with_its_index(tmp_path):
+    rng = np.random.default_rng(2)
+    x = np.sin(np.arange(4000) / 7.0) * 1e-3 + 1e-5 * rng.standard_normal(4000)
+    x[1234] = 1e6
+    body = "\n".join(f"{i / 100!r},{float(v)!r}" for i, v in enumerate(x))
+    from oma.io import QualityWarning
+    with pytest.warns(QualityWarning, match=r"A1: spike .*sample\(s\) 1234"):
+        rec = read(_write(tmp_path, "time,A1\n" + body + "\n"))
+    assert [f.samples for f in rec.quality() if f.kind == "spike"] == [(1234,)]
