@@ -9,10 +9,12 @@ Adding effects one by one and watching the error is the loop a user drives by ha
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
-from ._common import Progress
+import numpy as np
+
+from ._common import (Progress, add_json, add_plot, add_quiet_verbose, check_outputs,
+                      save_figure, scenario_inputs, write_json_output)
 
 
 def add_parser(sub):
@@ -20,16 +22,22 @@ def add_parser(sub):
                                        "the measured record",
                        description=__doc__.splitlines()[0])
     p.add_argument("scenario", metavar="SCENARIO")
-    p.add_argument("--passage", type=int, default=1, metavar="N")
+    p.add_argument("--passage", type=int, default=1, metavar="N",
+                   help="passage number, from 1 (default: 1)")
     p.add_argument("--modes", default=None, metavar="FILE",
-                   help="ModalSet file (oma identify --out) instead of identifying the ambient record")
+                   help="ModalSet file (oma identify --out) instead of identifying the ambient "
+                        "record (default: identify)")
     p.add_argument("--effect", action="append", default=[], metavar="NAME[:p=v,...]",
                    help="add an effect with parameter values, e.g. vehicle_dynamics or "
-                        "traffic_stiffness:frequency_scale=0.96 (repeatable, applied in order)")
-    p.add_argument("--plot", default=None, metavar="DIR",
-                   help="write time/spectrum overlays and the residual map here")
-    p.add_argument("--json", action="store_true", help="print the comparison summary as JSON")
-    p.add_argument("--quiet", action="store_true")
+                        "axle_load_scale:scale=1.1 (repeatable, applied in order; default: none)")
+    add_plot(p, help="save the time overlay of the strongest sensor to this file "
+                     "(default: none)")
+    p.add_argument("--report", default=None, metavar="DIR",
+                   help="write time/spectrum overlays and the residual map here (default: none)")
+    add_json(p, flag_compatible=True,
+             help="write the comparison summary as JSON to FILE ('-' or a bare --json: "
+                  "standard output; default: none)")
+    add_quiet_verbose(p)
     return p
 
 
@@ -65,6 +73,10 @@ def run(args) -> int:
 
     progress = Progress(args.quiet)
     sc = load_scenario(args.scenario)
+    check_outputs(args, inputs=[*scenario_inputs(sc), args.modes],
+                  outputs={k: v for k, v in (("--json", args.json), ("--plot", args.plot))
+                           if v},
+                  folders={"--report": args.report} if args.report else {})
     progress("bridge model")
     bridge = bridge_from_scenario(sc, args.modes)
     model = campaign.passage_model(sc, args.passage, bridge)
@@ -79,15 +91,23 @@ def run(args) -> int:
              + (" with " + ", ".join(n for n, _ in applied) if applied else " (baseline)"))
     simulated = campaign.simulate_passage(sc, model, args.passage)
     comp = campaign.compare_passage(sc, simulated, args.passage, modes_hz=bridge.frequency_hz)
-    if args.plot:
-        folder = Path(args.plot)
+    if args.report:
+        folder = Path(args.report)
         folder.mkdir(parents=True, exist_ok=True)
         campaign.comparison_figures(comp, folder, f"passage{args.passage}")
+    if args.plot:
+        from ..plot.comparison import plot_time_overlay
+
+        sensor = comp.channels[int(np.argmax(np.abs(comp.measured.data).max(axis=1)))]
+        fig, _ = plot_time_overlay(comp, sensor)
+        save_figure(fig, args.plot)
     if args.json:
-        print(json.dumps({"passage": args.passage,
-                          "effects": [{"effect": n, "parameters": v} for n, v in applied],
-                          **comp.summary()}))
-        return 0
+        write_json_output(args.json, {"passage": args.passage, "model": model.description,
+                                      "effects": [{"effect": n, "parameters": v}
+                                                  for n, v in applied], **comp.summary()})
+        if args.json == "-":
+            return 0
+    print(f"model: {model.description}")
     print(f"passage {args.passage}: " + ("baseline" if not applied else
           "baseline + " + " + ".join(f"{n}({', '.join(f'{k}={v:g}' for k, v in p.items())})"
                                      for n, p in applied)))

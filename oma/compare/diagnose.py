@@ -137,6 +137,19 @@ def _spectral_noise_floor(c) -> float:
     return float(np.nanmean(per))
 
 
+def _calibration_off_bounds(calibration: dict, f_tol: float, z_tol: float):
+    """The calibration with every scale that ran to its tolerance bound reset to 1 (such a
+    scale takes up a misfit the identification uncertainty does not explain); returns
+    ``(calibration, names of the dimensions reset)``."""
+    out, dropped = dict(calibration), []
+    for d, tol in (("frequency", f_tol), ("damping", z_tol)):
+        v = float(out.get(f"{d}_scale", 1.0))
+        if v > 0 and abs(math.log(v)) >= 0.98 * math.log1p(tol):
+            out[f"{d}_scale"] = 1.0
+            dropped.append(d)
+    return out, dropped
+
+
 def _bound_warnings(rounds, steps) -> list:
     out = []
     for results in rounds:
@@ -245,6 +258,12 @@ def diagnose(baselines, measured, *, fit_passage=0, validation_passage=None,
     if opts.calibrate:
         calibration = _calibrate(setups[fit[0]].model, evaluate, fit[0], f_tol,
                                  float(opts.damping_tolerance), opts.max_evaluations)
+        calibration, dropped = _calibration_off_bounds(calibration, f_tol,
+                                                       float(opts.damping_tolerance))
+        for d in dropped:
+            warnings.append(f"calibration: the {d} scale of the baseline ran to the end of the "
+                            "identification uncertainty; the misfit is not an identification "
+                            f"error, so the {d} calibration was left out")
         say(f"calibration within the identification uncertainty: frequencies x "
             f"{calibration['frequency_scale']:.4f}, damping x "
             f"{calibration['damping_scale']:.3f}")
