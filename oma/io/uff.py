@@ -10,7 +10,7 @@ coordinates of its response node in a dataset 15 when the file has one.
 Writing (:func:`write_uff`): binary dataset 58 records (float64, exact) with
 the channel name in ID line 1 and, because the fixed-width fields of UFF hold
 only six significant digits, exact values in ID lines 2-5:
-``oma fs=<Hz> t0=<iso|s|none>``, ``oma unit=<unit>``, ``oma dir=<d>``,
+``oma fs=<Hz> t0=<iso|s|none> n=<channels>``, ``oma unit=<unit>``, ``oma dir=<d>``,
 ``oma xyz=<x> <y> <z>``.  A dataset 15 holds the nodes of channels with known
 positions, for other software.
 """
@@ -53,9 +53,30 @@ def _none(s):
     return None if s in ("", "NONE") else s
 
 
+def _check_complete(path) -> None:
+    """ReadError when the file does not end with a dataset's closing ``-1`` line (cut)."""
+    with open(path, "rb") as fh:
+        data = fh.read()
+    end = data.rstrip()
+    if end.endswith(b"-1") and end[-4:-2] in (b"  ", b"\n ", b" \n") or end == b"-1":
+        return
+    # where the cut dataset started: after the last complete delimiter pair
+    last = end.rfind(b"    -1")
+    line = data.count(b"\n", 0, len(end)) + 1
+    start = data.count(b"\n", 0, last) + 2 if last >= 0 else 1
+    raise ReadError(f"the file ends at line {line} inside a dataset that began near line {start}, "
+                    "without its closing '    -1' line: the file is truncated and its last "
+                    "channel(s) are missing or cut; copy the file again from the logger", path)
+
+
 def read_uff(path, **common):
-    """Read the time records (dataset 58, function type 1) of a UFF file."""
+    """Read the time records (dataset 58, function type 1) of a UFF file.
+
+    A file cut short (its last dataset without the closing ``-1`` line) and a
+    record with fewer values than it declares are errors, not fewer channels.
+    """
     pyuff = require("pyuff", "uff")
+    _check_complete(path)
     try:
         u = pyuff.UFF(str(path))
         types = list(np.atleast_1d(u.get_set_types()))
@@ -84,6 +105,10 @@ def read_uff(path, **common):
         name = _none(s.get("id1")) or f"{_none(s.get('rsp_ent_name')) or 'node'}_{node}{d}"
         names.append(name)
         values = np.asarray(s["data"]).real.astype(np.float64)
+        declared = s.get("num_pts")
+        if declared is not None and int(declared) != values.size:
+            raise ReadError(f"channel {name!r} declares {int(declared)} values but holds "
+                            f"{values.size}; the file is truncated or damaged", path)
         # a sensor measuring along -x/-y/-z: store the +axis component (Record convention)
         cols.append(-values if code < 0 and "dir" not in oma else values)
         units.append(oma.get("unit", _none(s.get("ordinate_axis_units_lab"))))
@@ -114,6 +139,11 @@ def read_uff(path, **common):
                 except ValueError:
                     t0 = None
         t0s.append(t0)
+    declared = [_oma_fields([s.get("id2", "")]).get("n") for s in recs]
+    declared = {int(v) for v in declared if v is not None and str(v).isdigit()}
+    if declared and max(declared) != len(recs):
+        raise ReadError(f"the file declares {max(declared)} channels but holds {len(recs)} time "
+                        f"records ({names}); the file is truncated: copy it again", path)
     r = np.array(rates)
     if not np.allclose(r, r[0], rtol=1e-5, equal_nan=True):
         parts = ", ".join(f"{n!r}: {v:g} Hz" for n, v in zip(names, r))
@@ -164,7 +194,7 @@ def write_uff(record, path) -> None:
         xyz = " ".join(repr(float(v)) for v in record.positions[i])
         if len("oma xyz=" + xyz) > 80:
             xyz = " ".join(f"{float(v):.12g}" for v in record.positions[i])
-        ids = [f"oma fs={float(record.fs)!r} t0={t0}", f"oma unit={unit}",
+        ids = [f"oma fs={float(record.fs)!r} t0={t0} n={record.n_channels}", f"oma unit={unit}",
                f"oma dir={record.directions[i]}", f"oma xyz={xyz}"]
         if any(len(s) > 80 for s in ids):
             raise ValueError(f"channel {name!r}: its metadata does not fit the 80-character UFF "

@@ -229,3 +229,36 @@ def test_spike_in_a_file_is_reported_with_its_index(tmp_path):
     with pytest.warns(QualityWarning, match=r"A1: spike .*sample\(s\) 1234"):
         rec = read(_write(tmp_path, "time,A1\n" + body + "\n"))
     assert [f.samples for f in rec.quality() if f.kind == "spike"] == [(1234,)]
+
+
+# ----------------------------------------------------------------------- UFF
+
+@pytest.mark.parametrize("fraction", [0.3, 0.5, 0.7, 0.9, 0.99])
+def test_truncated_uff_is_an_error_not_fewer_channels(tmp_path, fraction):
+    pytest.importorskip("pyuff")
+    from oma.core import Record
+    from oma.io import write
+
+    rng = np.random.default_rng(0)
+    rec = Record(rng.standard_normal((6, 500)), 100.0, [f"A{i}" for i in range(6)])
+    p = write(rec, tmp_path / "r.uff")
+    data = p.read_bytes()
+    assert read(p).n_channels == 6
+    cut = tmp_path / "cut.uff"
+    cut.write_bytes(data[: int(len(data) * fraction)])
+    with pytest.raises(ReadError, match=r"truncated"):
+        read(cut)
+
+
+def test_uff_cut_message_names_the_line(tmp_path):
+    pytest.importorskip("pyuff")
+    from oma.core import Record
+    from oma.io import write
+
+    rec = Record(np.random.default_rng(1).standard_normal((3, 200)), 50.0, ["a", "b", "c"])
+    p = write(rec, tmp_path / "r.uff")
+    data = p.read_bytes()
+    (tmp_path / "cut.uff").write_bytes(data[:-100])
+    with pytest.raises(ReadError, match=r"the file ends at line \d+ inside a dataset that began "
+                                        r"near line \d+"):
+        read(tmp_path / "cut.uff")
