@@ -704,6 +704,14 @@ def characteristic_spacing(train, *, min_spacing: float = 5.0) -> float:
     return float((lo + int(np.argmax(seg))) * h)
 
 
+def _duration_words(seconds: float) -> str:
+    if seconds < 120:
+        return f"{seconds:.0f} s"
+    if seconds < 7200:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"
+
+
 def sweep_size(bridge: BridgeModel, train, speeds, *, n_points: int = 3,
                free_decay: float = 1.0, dt: float | None = None) -> dict:
     """The work of a :func:`sweep` before it runs: steps and an estimate of the run time.
@@ -801,7 +809,7 @@ def sweep(bridge: BridgeModel, train, speeds, *, points=None, track_y: float = 0
         raise ValueError(
             f"the sweep over {speeds.size} speeds ({speeds.min():g} .. {speeds.max():g} m/s) needs "
             f"{size['steps']:.3g} time steps of {dt:.3g} s, above the limit of {max_steps:.3g} "
-            f"(estimated {size['seconds'] / 3600:.1f} h on one core); sweep fewer speeds (a larger "
+            f"(estimated {_duration_words(size['seconds'])} on one core); sweep fewer speeds (a larger "
             "step), or keep fewer modes")
     tab, tab1, tab2, x0, dx = shape_table(bridge, track_y, load_spread)
     F, g0, ds = _train_force_table(tab, x0, dx, bridge.span, 1.0, 0.0, vs)

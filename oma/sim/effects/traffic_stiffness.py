@@ -234,5 +234,5 @@ class TrafficStiffness(Effect):
                 word = "lower" if v < 1 else "higher"
                 parts.append(f"mode {k} {100 * abs(v - 1):.1f} % {word} under traffic "
                              f"(x {v:.3f}){at}")
-        more = "" if f is not None and f.size <= n else f"; higher modes as mode {n}"
+        more = "" if f is not None and f.size <= n else f"; the modes above mode {n} take its factor"
         return "; ".join(parts) + more
