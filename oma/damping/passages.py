@@ -369,8 +369,8 @@ def passage_damping(passage, *, band=None, n_modes: int | None = None, method: s
     n_modes : int, optional
     method : {'prony', 'matrix_pencil', 'era', 'log_decrement', 'all'}
         'all' fits every band with every method; where the methods' damping
-        ratios spread by more than ``disagreement`` (range over median, fits
-        not rated 'bad') each of them is downgraded to 'uncertain'.
+        ratios spread by more than ``disagreement`` (range over median) each
+        fit of the band not already 'bad' is downgraded to 'uncertain'.
     t_entry, t_exit, speed, span, train_length, margin, min_free, free_decay
         See :func:`oma.signal.segment_passage` (``t_exit=0`` or
         ``free_decay=True``: a pure free decay from the first sample).
@@ -555,7 +555,7 @@ def _passage_damping(passage, band, n_modes, method, t_entry, t_exit, speed, spa
             got.append((est, decay, t_fit))
         spread = np.nan
         if len(got) > 1:
-            z = np.array([e.damping_ratio[0] for e, _, _ in got if e.quality != "bad"])
+            z = np.array([e.damping_ratio[0] for e, _, _ in got])
             if z.size >= 2:
                 spread = float((z.max() - z.min()) / np.median(z))
                 if spread > disagreement:
@@ -595,14 +595,24 @@ def _agree(a, b, tol_z=0.10, tol_f=0.005) -> bool:
 
 
 def _stable_fit(method, filt, seg, band, n_modes, options, check, step, n_steps, min_free):
-    """Fit the band's free decay; with ``check``, move the start until the fit is stable."""
-    first = seg.cut(filt).free
+    """Fit the band's free decay; with ``check``, move the start until the fit is stable.
+
+    A decay that starts at the beginning of the record starts after the band filter's
+    settling time instead (1.5 / bandwidth s): the zero-phase filter's start-up
+    transient would otherwise be fitted as part of the decay.
+    """
+    settle = 1.5 / (band[1] - band[0])
+    t_start = max(seg.t_free, settle) if seg.t_free < settle else seg.t_free
+    if seg.t_end - t_start < min_free:
+        t_start = seg.t_free
+    first = seg.cut(filt).free if t_start == seg.t_free else \
+        filt.select(time=(t_start, seg.t_end))
     est = _fit(method, first, band, n_modes, dict(options))
     if not check:
-        return est, first, seg.t_free
-    fits = [(est, first, seg.t_free)]
+        return est, first, t_start
+    fits = [(est, first, t_start)]
     for k in range(1, int(n_steps) + 1):
-        t0 = seg.t_free + k * float(step)
+        t0 = t_start + k * float(step)
         if seg.t_end - t0 < min_free:
             break
         dec = filt.select(time=(t0, seg.t_end))

@@ -182,17 +182,18 @@ def combine_spread(ref: DampingEstimate, later, single):
         fs_.append(f)
         zs_.append(z)
     F, Z = np.array(fs_), np.array(zs_)
-    n = np.sum(np.isfinite(Z), axis=0)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        f_std = np.where(n >= 2, np.nanstd(F, axis=0, ddof=1) if F.shape[0] > 1 else np.nan,
-                         np.nan)
-        z_std = np.where(n >= 2, np.nanstd(Z, axis=0, ddof=1) if Z.shape[0] > 1 else np.nan,
-                         np.nan)
-        if zl:
-            change = np.nanmedian(np.abs(np.array(zl) / ref.damping_ratio - 1), axis=0)
-        else:
-            change = np.full(ref.n_components, np.nan)
-    return f_std, z_std, change, int(F.shape[0])
+    K = ref.n_components
+    f_std, z_std, change = np.full(K, np.nan), np.full(K, np.nan), np.full(K, np.nan)
+    ZL = np.array(zl).reshape(-1, K)
+    for k in range(K):
+        ok = np.isfinite(Z[:, k])
+        if ok.sum() >= 2:
+            f_std[k] = np.std(F[ok, k], ddof=1)
+            z_std[k] = np.std(Z[ok, k], ddof=1)
+        okl = np.isfinite(ZL[:, k])
+        if okl.any() and ref.damping_ratio[k] > 0:
+            change[k] = np.median(np.abs(ZL[okl, k] / ref.damping_ratio[k] - 1))
+    return f_std, z_std, change, int(np.max(np.sum(np.isfinite(Z), axis=0))) if K else 1
 
 
 def rate_fit(estimate: DampingEstimate, decay=None, *, modes=None, later=(), single=(),

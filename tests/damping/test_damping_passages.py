@@ -61,7 +61,7 @@ def test_methods_on_one_passage(method):
     assert res.bands[0][0] < 5.0 < res.bands[0][1] < 13.0 < res.bands[1][1]
     z = [e.damping_ratio[0] for e in res.estimates]
     np.testing.assert_allclose(z, [0.02, 0.015], rtol=0.08)
-    assert res.decays[0].provenance[-1]["step"] == "chebyshev"
+    assert "chebyshev" in [p["step"] for p in res.decays[0].provenance]
 
 
 def test_band_and_modes_options():

@@ -65,7 +65,7 @@ def test_cut_a_filtered_copy():
     seg = segment_passage(rec, t_entry=2.0, t_exit=6.0)
     filt = chebyshev(rec, btype="bandpass", cutoff=(3.0, 8.0), order=4, kind=2)
     cut = seg.cut(filt)
-    assert cut.free.provenance[-1]["step"] == "chebyshev"
+    assert "chebyshev" in [p["step"] for p in cut.free.provenance]
     assert (cut.t_free, cut.t_end) == (seg.t_free, seg.t_end)
     with pytest.raises(ValueError, match="same passage"):
         seg.cut(rec.select(time=(0.0, 10.0)))
