@@ -1,126 +1,120 @@
-"""Generate the sample scenarios with hidden effects of ``sample_records/hidden/``.
+"""Generate the measurement campaigns with hidden effects of ``sample_records/hidden/``.
 
-The bridge is the one of ``sample_records/`` (``make_samples.py``): a 15 m simply
-supported span with four true modes (6.0, 8.6, 17.6, 23.4 Hz), six vertical
-accelerometers on two lines y = -1.4 m (deck A) and y = +1.4 m (deck B).  Every
-scenario folder holds
+Every record is made by the direct finite-element train-track-bridge model of
+``fe_model.py`` beside this file (deck beams, rails on pads, sleepers and ballast, the
+approach embankments, vehicles on wheel contact springs, Newmark on the whole coupled
+system), which shares no code with the toolkit's simulator, followed by a sensor
+chain (noise, AC-coupling high-pass, anti-alias low-pass, decimation, DC offset).
 
-* ``scenario.toml``: the campaign in the format of ``shared/SCENARIO.md``; it points
-  at the shared ambient record ``../../ambient.csv.gz`` (the same bridge at ambient
-  level) and at the two passage records of the folder.  It says only what an
-  engineer would know: the bridge, the sensors, the speed at entry, the entry
-  time, the track and the train (for the cases with suspended vehicles, every
-  vehicle parameter).  It never names the hidden effect;
-* ``passage_1.csv.gz``, ``passage_2.csv.gz``: 512 Hz records (SCENARIO record format,
-  gzipped CSV that ``oma.io.read`` reads directly) simulated by ``oma.sim.simulate``
-  (``dt = 1/4096`` s) from the TRUE bridge (the true modes and modal masses of
-  ``make_samples.true_modes()``) with one hidden effect, plus sensor noise;
-* ``truth.json``: the hidden effect and its parameters (the diagnosis never reads it).
+Each campaign folder holds ``scenario.toml`` (only what an engineer knows), up to three
+passage records ``passage_N.csv.gz`` and ``truth.json`` (what is hidden; the diagnosis
+never reads it).  The ambient records of the distinct bridges are ``ambient_*.csv.gz``
+in this folder.
 
-``python sample_records/hidden/make_hidden.py`` rewrites every folder and the README
-(seeded: the same bytes every time); ``--out DIR`` writes elsewhere, ``--case NAME``
-only some cases.  Importing this module has no side effects.
-
-Sensor noise on every channel: white Gaussian, std 2.0e-3 m/s^2 (as the base
-passages), plus a slow drift (a sum of random sinusoids below 0.25 Hz, RMS
-3e-4 m/s^2); values rounded to 1e-5 m/s^2.
+``python sample_records/hidden/make_hidden.py`` rewrites everything (seeded: the same
+bytes every time); ``--out DIR`` writes elsewhere, ``--case NAME`` only some campaigns.
+Importing this module has no side effects.
 """
 
 from __future__ import annotations
 
 import argparse
+import gzip
 import importlib.util
+import io as _stdio
 import json
-import math
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["SEED", "CASES", "CASE_NAMES", "DT", "FREE_DECAY", "NOISE_STD", "DRIFT_RMS",
-           "base_module", "true_bridge", "moving_force_train", "suspended_train",
-           "case_passages", "true_model", "baseline_model", "true_exit_time", "exit_speed",
-           "record_duration", "passage_data", "noise", "generate_case", "scenario_toml", "truth",
+HERE = Path(__file__).resolve().parent
+
+
+def _load_fe():
+    name = "oma_hidden_fe_model"
+    if name in sys.modules:
+        return sys.modules[name]
+    spec = importlib.util.spec_from_file_location(name, HERE / "fe_model.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+fe = _load_fe()
+
+__all__ = ["SEED", "FS", "AMBIENT_FS", "FREE_DECAY", "BRIDGES", "CASES", "CASE_NAMES",
+           "bridge", "sensors", "train_vehicles", "case_passages", "passage_model",
+           "true_exit_time", "generate_case", "generate_ambient", "scenario_toml", "truth",
            "write_case", "write_all", "readme_text", "main"]
 
-HERE = Path(__file__).resolve().parent
-BASE = HERE.parent
-
-#: master seed of the hidden scenarios
-SEED = 20261214
-#: integration step of the simulator, s (1/8 of the output interval)
-DT = 1.0 / 4096.0
-#: output sampling rate, Hz
-FS = 512.0
-#: seconds recorded after the last axle leaves the span (true kinematics)
-FREE_DECAY = 9.0
-#: std of the white sensor noise, m/s^2
-NOISE_STD = 2.0e-3
-#: RMS of the slow sensor drift, m/s^2
-DRIFT_RMS = 3.0e-4
-#: highest frequency of the drift, Hz
-DRIFT_MAX_HZ = 0.25
-#: resolution of the stored values, m/s^2
+#: master seed
+SEED = 20261215
+#: recorded rate of the passages, Hz
+FS = 256.0
+#: rate of the ambient records, Hz
+AMBIENT_FS = 128.0
+AMBIENT_DURATION = 600.0
+#: seconds recorded after the last axle leaves the girder
+FREE_DECAY = 8.5
+#: integration step, s
+DT = 1.0 / 512.0
 QUANTUM = 1.0e-5
-G = 9.81
+G = fe.G
+HALF = 1.4
 
-_BASE_MODULE = None
-
-
-def base_module():
-    """The module ``sample_records/make_samples.py`` (loaded once, by path)."""
-    global _BASE_MODULE
-    if _BASE_MODULE is None:
-        spec = importlib.util.spec_from_file_location("oma_make_samples", BASE / "make_samples.py")
-        mod = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(mod)
-        _BASE_MODULE = mod
-    return _BASE_MODULE
-
-
-def _import_oma():
-    try:
-        import oma  # noqa: F401
-    except ImportError:
-        sys.path.insert(0, str(BASE.parent))
-        import oma  # noqa: F401
-
-
-# ============================================================================ bridge, trains
-def true_bridge():
-    """The TRUE bridge of the samples as an ``oma.sim.BridgeModel`` (true f, zeta, modal masses)."""
-    _import_oma()
-    from oma.sim import BridgeModel
-
-    ms = base_module()
-    tm = ms.true_modes()
-    modes = tm["modes"]
-    n = len(modes)
-    A = np.zeros((n, max(m["j"] for m in modes)))
-    B = np.zeros((n, 2))
-    for i, m in enumerate(modes):
-        A[i, m["j"] - 1] = 1.0
-        B[i] = (1.0, 0.0) if m["kind"] == "bending" else (0.0, 1.0 / ms.HALF_WIDTH)
-    return BridgeModel(ms.SPAN, [m["frequency_hz"] for m in modes],
-                       [m["damping_ratio"] for m in modes], [m["modal_mass_kg"] for m in modes],
-                       A, B, decks=tuple(ms.DECKS.items()),
-                       width=(-ms.HALF_WIDTH, ms.HALF_WIDTH), mass_per_length=ms.MASS_PER_LENGTH,
-                       meta={"source": "sample_records true modes"})
+# ============================================================================ bridges
+#: section properties tuned so that the ambient-level modes of the standard bridge are
+#: 6.0 / 8.6 / 17.6 Hz (bending 1, torsion 1, torsion 2); bending 2 follows at 23.8 Hz
+_STANDARD = dict(EI_s=8.75557073e9, EI_a=8.89846205e7, GJ=5.06092327e8)
+BRIDGES = {
+    "standard": dict(spans=(15.0,), **_STANDARD, tracks=(-HALF, HALF),
+                     description="15 m simply supported, two deck lines A / B at y = -1.4 / "
+                                 "+1.4 m, two ballasted tracks above them"),
+    "eccentric": dict(spans=(15.0,), EI_s=8.80971428e9, EI_a=9.48310144e7, GJ=5.13181459e8,
+                      tracks=(0.5,),
+                      description="the standard bridge with one ballasted track laid 0.5 m "
+                                  "left of the centreline"),
+    "twin_deck": dict(spans=(15.0,), EI_s=2.26041974e10, EI_a=9.82360295e9, GJ=1.0e8,
+                      tracks=(-HALF, HALF), damping=(0.015, 0.015, 0.012, 0.012),
+                      description="double-deck: two stiff girders A and B side by side, "
+                                  "joined by the slab and the ballast; first in-phase and "
+                                  "anti-phase modes close together (9.6 / 11.6 Hz)"),
+    "two_span": dict(spans=(12.0, 15.0), **_STANDARD, tracks=(-HALF, HALF),
+                     damping=(0.015, 0.02, 0.018, 0.015, 0.012, 0.012),
+                     description="girder continuous over two spans 12 m + 15 m (pier at "
+                                 "x = 12 m), the standard section"),
+}
 
 
-def moving_force_train(name: str = "sample_train"):
-    """The explicit moving-force train of the base samples (16 axles, 1 920 kN)."""
-    _import_oma()
-    from oma.sim import MovingForce, Train
-
-    return Train(name, tuple(MovingForce(tuple(v["axle_positions"]), tuple(v["axle_loads"]))
-                             for v in base_module().TRAIN_VEHICLES))
+def bridge(name: str, **changes):
+    """The FE bridge ``name`` of :data:`BRIDGES` with ``changes`` (fe_model.Bridge fields)."""
+    d = {k: v for k, v in BRIDGES[name].items() if k != "description"}
+    d.update(changes)
+    return fe.Bridge(**d)
 
 
-#: running gear of the suspended train: the locomotive and the coaches.  Realistic
-#: values (kg, N/m, N s/m; car-body length m for the pitch inertia m L^2 / 12).  The
-#: bogie bounce on the primary suspension, sqrt(2 k_p / m_b) / 2 pi, is 5.8 Hz
-#: (locomotive) and 5.2 Hz (coaches): near the first bridge modes (6.0 and 8.6 Hz).
+def sensors(bridge_name: str) -> list[dict]:
+    """Six vertical accelerometers, three on each deck line."""
+    if bridge_name == "two_span":
+        xs = (6.0, 9.0, 19.5)
+    else:
+        xs = (3.75, 7.5, 11.25)
+    return [{"name": f"{deck}{i + 1}", "deck": deck, "x": x, "y": y, "z": 0.0,
+             "direction": "z", "units": "m/s^2"}
+            for deck, y in (("A", -HALF), ("B", HALF)) for i, x in enumerate(xs)]
+
+
+# ============================================================================ trains
+SAMPLE_VEHICLES = (
+    {"name": "locomotive", "axle_positions": (0.0, -2.5, -12.0, -14.5), "axle_load": 135e3},
+    {"name": "coach_1", "axle_positions": (-20.5, -23.0, -37.5, -40.0), "axle_load": 115e3},
+    {"name": "coach_2", "axle_positions": (-46.0, -48.5, -63.0, -65.5), "axle_load": 110e3},
+    {"name": "coach_3", "axle_positions": (-71.5, -74.0, -88.5, -91.0), "axle_load": 120e3},
+)
+#: running gear of the suspended sample train (kg, N/m, N s/m, body length m)
 RUNNING_GEAR = {
     "locomotive": {"wheelset_mass": 2200.0, "bogie_mass": 3600.0,
                    "primary_stiffness_per_wheelset": 2.4e6, "primary_damping_per_wheelset": 3.0e4,
@@ -131,298 +125,387 @@ RUNNING_GEAR = {
               "secondary_stiffness_per_bogie": 4.5e5, "secondary_damping_per_bogie": 3.0e4,
               "body_length": 24.0},
 }
+#: EN57 per wheel (R control car, S motor car): sprung, unsprung kg, k N/m, c N s/m
+EN57_PER_WHEEL = {"R": (3590.0, 660.0, 690.737e3, 5.3854e3),
+                  "S": (6265.0, 860.0, 1158.001e3, 9.0288e3)}
+EN57_LENGTH, EN57_BOGIE, EN57_WB = 64.97, 15.0, 2.70
+ACELA = dict(car_body_pitch_inertia=1.2e6, bogie_mass=1200.0, bogie_pitch_inertia=760.0,
+             wheelset_mass=1200.0, primary_stiffness_per_wheelset=2.10e6,
+             primary_damping_per_wheelset=49e3, secondary_stiffness_per_bogie=5.30e6,
+             secondary_damping_per_bogie=70e3, half_bogie_distance=5.37, half_wheelbase=1.42)
+ACELA_WEIGHTS = (880.8e3,) + (618.3e3,) * 6 + (880.8e3,)
+ACELA_LENGTHS = (21.21,) + ((202.30 - 2 * 21.21) / 6,) * 6 + (21.21,)
 
 
-def _car_parameters(vehicle: dict) -> dict:
-    """Pitch-plane-car parameters with the axle positions and static loads of ``vehicle``."""
-    pos = tuple(vehicle["axle_positions"])
-    load = float(vehicle["axle_loads"][0])
-    gear = RUNNING_GEAR["locomotive" if vehicle["name"] == "locomotive" else "coach"]
+def sample_car(v: dict) -> dict:
+    """Pitch-plane-car parameters of a sample vehicle (its axle positions and load)."""
+    pos = v["axle_positions"]
+    gear = RUNNING_GEAR["locomotive" if v["name"] == "locomotive" else "coach"]
     centre = 0.5 * (pos[0] + pos[3])
     half_bogie = 0.5 * (pos[0] + pos[1]) - centre
     half_wb = 0.5 * (pos[0] - pos[1])
     wm, bm = gear["wheelset_mass"], gear["bogie_mass"]
-    body = round(4.0 * (load / G - wm - bm / 2.0), 3)
-    return {
-        "centre": centre, "car_body_mass": body,
-        "car_body_pitch_inertia": round(body * gear["body_length"] ** 2 / 12.0, 1),
-        "bogie_mass": bm, "bogie_pitch_inertia": round(bm * (2 * half_wb) ** 2 / 6.0, 1),
-        "wheelset_mass": wm,
-        "primary_stiffness_per_wheelset": gear["primary_stiffness_per_wheelset"],
-        "primary_damping_per_wheelset": gear["primary_damping_per_wheelset"],
-        "secondary_stiffness_per_bogie": gear["secondary_stiffness_per_bogie"],
-        "secondary_damping_per_bogie": gear["secondary_damping_per_bogie"],
-        "half_bogie_distance": half_bogie, "half_wheelbase": half_wb,
-    }
+    body = round(4.0 * (v["axle_load"] / G - wm - bm / 2.0), 3)
+    return {"centre": centre, "car_body_mass": body,
+            "car_body_pitch_inertia": round(body * gear["body_length"] ** 2 / 12.0, 1),
+            "bogie_mass": bm, "bogie_pitch_inertia": round(bm * (2 * half_wb) ** 2 / 6.0, 1),
+            "wheelset_mass": wm,
+            "primary_stiffness_per_wheelset": gear["primary_stiffness_per_wheelset"],
+            "primary_damping_per_wheelset": gear["primary_damping_per_wheelset"],
+            "secondary_stiffness_per_bogie": gear["secondary_stiffness_per_bogie"],
+            "secondary_damping_per_bogie": gear["secondary_damping_per_bogie"],
+            "half_bogie_distance": half_bogie, "half_wheelbase": half_wb}
 
 
-def suspended_train(name: str = "sample_train_cars"):
-    """The same train as pitch-plane cars (same axle positions and static axle loads
-    within 0.1 %), with the running gear of :data:`RUNNING_GEAR`."""
-    _import_oma()
-    from oma.sim import PitchPlaneCar, Train
-
-    return Train(name, tuple(PitchPlaneCar(**_car_parameters(v))
-                             for v in base_module().TRAIN_VEHICLES))
-
-
-# ============================================================================ cases
-#: the two passages of every case (what the scenario says): speed at entry m/s,
-#: entry time s, direction, deck of the track
-PASSAGES = (
-    {"speed": 21.0, "t_entry": 2.0, "direction": "x+", "deck": "A"},
-    {"speed": 45.0, "t_entry": 1.5, "direction": "x-", "deck": "B"},
-)
-
-#: the cases: folder name -> what is hidden.  ``train``: 'moving_force' or
-#: 'suspended' (the train table of the scenario); ``truth``: the hidden parameters.
-CASES = {
-    "vehicle_dynamics": {
-        "effect": "vehicle_dynamics", "train": "suspended",
-        "summary": "the train is four pitch-plane cars (10 DOF each) strongly coupled to the "
-                   "deck, on a perfect track; the scenario gives every vehicle parameter",
-        "truth": {"vehicle_model": "full"},
-    },
-    "amplitude_dependent_damping": {
-        "effect": "amplitude_dependent_damping", "train": "moving_force",
-        "summary": "zeta_j(a) = zeta0_j + 0.03 a with a the modal acceleration amplitude (m/s^2) "
-                   "and zeta0 the ambient damping: the damping doubles at 0.4-0.7 m/s^2",
-        "truth": {"coefficient": 0.03, "exponent": 1.0, "zeta0": "ambient (true) damping ratios"},
-    },
-    "track_irregularity": {
-        "effect": "track_irregularity", "train": "suspended",
-        "summary": "a random rail profile of a poor track, FRA class 4 (wavelengths 0.5-80 m, "
-                   "12.1 mm RMS), one profile per track (seeds 501, 502), under the suspended "
-                   "train",
-        "truth": {"kind": "fra4", "scale": 1.0, "wavelengths_m": [0.5, 80.0],
-                  "seeds": [501, 502], "vehicle_model": "full",
-                  "rms_mm": 12.127,
-                  "equivalent_german_low_rms_scale": round(12.127 / 2.074, 3)},
-    },
-    "traffic_stiffness": {
-        "effect": "traffic_stiffness", "train": "moving_force",
-        "summary": "every natural frequency 0.96 x its ambient value during the passages and "
-                   "their free decays",
-        "truth": {"frequency_scale": 0.96},
-    },
-    "approach_transition": {
-        "effect": "approach_transition", "train": "suspended",
-        "summary": "a cosine dip 12 mm deep and 4.0 m long centred 2.25 m before the entry "
-                   "abutment of each track (the vehicles enter the span bouncing)",
-        "truth": {"defect": "dip", "depth_m": 0.012, "length_m": 4.0,
-                  "centre_before_entry_m": 2.25, "vehicle_model": "full"},
-    },
-    "speed_variation": {
-        "effect": "speed_variation", "train": "moving_force",
-        "summary": "the train brakes at a constant -0.9 m/s^2 from the entry; the scenario "
-                   "gives the entry speed only",
-        "truth": {"acceleration": -0.9},
-    },
-    "control": {
-        "effect": "none", "train": "moving_force",
-        "summary": "no hidden effect: the baseline physics (true modes, moving static axle "
-                   "loads, constant speed, amplitude-independent damping) plus sensor noise",
-        "truth": {},
-    },
-    "load_eccentricity": {
-        "effect": "load_eccentricity", "train": "moving_force",
-        "summary": "the scenario puts both tracks on the deck centreline (y = 0) but the "
-                   "wheels run 0.5 m to its left (y = +0.5 m), exciting the torsion modes",
-        "truth": {"scenario_track_y": 0.0, "true_track_y": 0.5, "eccentricity": 0.5},
-    },
-    "axle_load_scale": {
-        "effect": "axle_load_scale", "train": "moving_force",
-        "summary": "every axle load 1.15 x the scenario's (payload)",
-        "truth": {"scale": 1.15},
-    },
-    "missing_mode": {
-        "effect": "missing_mode", "train": "moving_force",
-        "summary": "a fifth mode at 10.0 Hz (zeta 1.5 %, shape sin(3 pi x / L) uniform across, "
-                   "modal mass 90 000 kg) that the shared ambient record does not show",
-        "truth": {"frequency_hz": 10.0, "damping_ratio": 0.015, "sine_term": 3,
-                  "kind": "bending", "modal_mass_kg": 90000.0},
-    },
-}
-CASE_NAMES = tuple(CASES)
-
-
-def case_passages(case: str) -> list[dict]:
-    """The two passages of ``case`` as the scenario states them (speed, t_entry, direction,
-    deck, track_y)."""
-    ms = base_module()
+def en57_axles() -> list[tuple]:
+    """(offset m, sprung kg, unsprung kg, k N/m, c N s/m) per axle of the EN57 (R-S-R)."""
+    car = EN57_LENGTH / 3
+    overhang = (car - EN57_BOGIE) / 2
+    hw = EN57_WB / 2
+    first = overhang - hw
     out = []
-    for p in PASSAGES:
-        y = ms.DECKS[p["deck"]]
-        if case == "load_eccentricity":
-            y = CASES[case]["truth"]["scenario_track_y"]
-        out.append({**p, "track_y": y})
+    for i, kind in enumerate("RSR"):
+        ms, mu, k, c = (2 * x for x in EN57_PER_WHEEL[kind])
+        front = -i * car + first
+        for bc in (front - overhang, front - overhang - EN57_BOGIE):
+            for x in (bc + hw, bc - hw):
+                out.append((round(x, 9), ms, mu, k, c))
     return out
 
 
-def _check_case(case: str) -> dict:
+def acela_cars() -> list[dict]:
+    a, b = ACELA["half_bogie_distance"], ACELA["half_wheelbase"]
+    gear = 2 * ACELA["bogie_mass"] + 4 * ACELA["wheelset_mass"]
+    coach_body = 618.3e3 / G - gear
+    centres, front = [], 0.0
+    for L in ACELA_LENGTHS:
+        centres.append(front + L / 2)
+        front += L
+    first = centres[0] - a - b
+    out = []
+    for c, w in zip(centres, ACELA_WEIGHTS):
+        body = w / G - gear
+        p = dict(ACELA)
+        p["car_body_pitch_inertia"] = ACELA["car_body_pitch_inertia"] * body / coach_body
+        out.append({"centre": round(-(c - first), 9), "car_body_mass": body, **p})
+    return out
+
+
+def train_vehicles(train: str) -> tuple:
+    """The FE vehicles of ``train``: 'sample' (moving forces), 'sample_cars', 'en57',
+    'acela'."""
+    if train == "sample":
+        return tuple(fe.moving_forces(v["axle_positions"], [v["axle_load"]] * 4)
+                     for v in SAMPLE_VEHICLES)
+    if train == "sample_cars":
+        return tuple(fe.pitch_plane_car(**sample_car(v)) for v in SAMPLE_VEHICLES)
+    if train == "en57":
+        return tuple(fe.double_oscillator(*a) for a in en57_axles())
+    if train == "acela":
+        return tuple(fe.pitch_plane_car(**c) for c in acela_cars())
+    raise ValueError(f"train={train!r}: choose 'sample', 'sample_cars', 'en57' or 'acela'")
+
+
+def static_axles(train: str) -> tuple[np.ndarray, np.ndarray]:
+    """Axle offsets (m, <= 0) and static loads (N) of ``train``."""
+    pos, load = [], []
+    for v in train_vehicles(train):
+        for o, P in v.forces:
+            pos.append(o)
+            load.append(P)
+        for _, o, P in v.contacts:
+            pos.append(o)
+            load.append(P)
+    order = np.argsort(-np.asarray(pos))
+    return np.asarray(pos)[order], np.asarray(load)[order]
+
+
+# ============================================================================ campaigns
+P3 = ({"speed": 21.0, "t_entry": 2.0, "direction": "x+", "deck": "A"},
+      {"speed": 45.0, "t_entry": 1.5, "direction": "x-", "deck": "B"},
+      {"speed": 33.0, "t_entry": 1.5, "direction": "x+", "deck": "B"})
+P3_EN57 = ({"speed": 18.0, "t_entry": 2.0, "direction": "x+", "deck": "A"},
+           {"speed": 30.0, "t_entry": 1.5, "direction": "x-", "deck": "B"},
+           {"speed": 24.0, "t_entry": 1.5, "direction": "x+", "deck": "B"})
+
+TS = {"frequency_scale_1": 0.94, "frequency_scale_2": 0.87}
+ADD = {"coefficient": 0.03, "zeta0_scale": 1.0}
+DIP = {"depth": 0.012, "offset": 2.25, "length": 4.0}
+
+#: campaign -> bridge, train, hidden effects (name, parameters), passages, expected verdict
+CASES = {
+    "control": dict(bridge="standard", train="sample", effects=()),
+    "vehicle_dynamics": dict(bridge="standard", train="sample_cars",
+                             effects=(("vehicle_dynamics", {}),)),
+    "amplitude_dependent_damping": dict(bridge="standard", train="sample",
+                                        effects=(("amplitude_dependent_damping", ADD),)),
+    "track_irregularity": dict(bridge="standard", train="sample_cars",
+                               effects=(("track_irregularity", {"scale": 5.85}),),
+                               requires=("vehicle_dynamics",)),
+    "traffic_stiffness": dict(bridge="standard", train="sample",
+                              effects=(("traffic_stiffness", TS),)),
+    "approach_transition": dict(bridge="standard", train="sample_cars",
+                                effects=(("approach_transition", DIP),),
+                                requires=("vehicle_dynamics",)),
+    "speed_variation": dict(bridge="standard", train="sample",
+                            effects=(("speed_variation", {"acceleration": -0.9}),)),
+    "speed_variation_accelerating": dict(bridge="standard", train="sample",
+                                         effects=(("speed_variation", {"acceleration": 0.8}),)),
+    "load_eccentricity": dict(bridge="eccentric", train="sample",
+                              effects=(("load_eccentricity", {"eccentricity": 0.5}),)),
+    "missing_mode": dict(bridge="standard", train="sample",
+                         effects=(("missing_mode", {"frequency_hz": 10.0,
+                                                    "damping_ratio": 0.015}),)),
+    "axle_load_scale": dict(bridge="standard", train="sample",
+                            effects=(("axle_load_scale", {"scale": 1.15}),)),
+    "approach_and_damping_en57": dict(
+        bridge="standard", train="en57", passages=P3_EN57,
+        effects=(("approach_transition", DIP), ("amplitude_dependent_damping", ADD)),
+        requires=("vehicle_dynamics",)),
+    "traffic_stiffness_and_axle_load": dict(
+        bridge="standard", train="sample",
+        effects=(("traffic_stiffness", TS), ("axle_load_scale", {"scale": 1.12}))),
+    "braking_and_eccentricity": dict(
+        bridge="eccentric", train="sample",
+        effects=(("speed_variation", {"acceleration": -0.7}),
+                 ("load_eccentricity", {"eccentricity": 0.5}))),
+    "en57_control": dict(bridge="standard", train="en57", passages=P3_EN57, effects=()),
+    "acela_control": dict(bridge="standard", train="acela", effects=()),
+    "twin_deck_traffic_stiffness": dict(bridge="twin_deck", train="sample",
+                                        effects=(("traffic_stiffness", TS),)),
+    "two_span_control": dict(bridge="two_span", train="sample", effects=()),
+    "single_passage": dict(bridge="standard", train="sample", passages=P3[:1],
+                           effects=(("axle_load_scale", {"scale": 1.15}),),
+                           expected="not_diagnosed"),
+    "inverted_sensor": dict(bridge="standard", train="sample", effects=(), invert=("B2",)),
+}
+CASE_NAMES = tuple(CASES)
+
+SUMMARIES = {
+    "vehicle_dynamics": "the train is four pitch-plane cars (body, bogies, wheelsets, primary "
+                        "and secondary suspensions) on Hertz contact springs, on a perfect "
+                        "track; the scenario gives every vehicle parameter",
+    "amplitude_dependent_damping": "zeta_j = zeta0_j + 0.03 a_j with a_j = omega_j^2 "
+                                   "sqrt(q_j^2 + (qdot_j/omega_j)^2) the running modal "
+                                   "acceleration amplitude (shape max 1 on the deck), zeta0 "
+                                   "the ambient-level damping: the law of the toolkit's "
+                                   "amplitude damping with zeta0_scale 1",
+    "track_irregularity": "a random rail profile of a poor track, FRA class 4 (wavelengths "
+                          "0.5-80 m) on each track (seeds 501 / 502), under the suspended "
+                          "train; nearest equivalent scale = its RMS / 2.074 mm (German "
+                          "low-interference RMS)",
+    "traffic_stiffness": "per-mode stiffness change while the train is on and during the "
+                         "free decay: K' = K - M Phi diag(Delta) Phi^T M lowers mode 1 by 6 % "
+                         "and mode 2 by 13 % (frequency_scale_k = loaded / ambient frequency "
+                         "of mode k by frequency); the other modes unchanged",
+    "approach_transition": "a cosine dip of the rail 12 mm deep, 4.0 m long, centred 2.25 m "
+                           "before the entry abutment of each crossing, plus three hanging "
+                           "sleepers (ballast stiffness x 0.2) just before the abutment; "
+                           "nearest equivalent: depth = the dip's 0.012 m",
+    "speed_variation": "constant acceleration from the entry (negative: braking); the "
+                       "scenario gives the entry speed only",
+    "load_eccentricity": "the scenario puts the track on the centreline (y = 0); the rails "
+                         "really lie 0.5 m to the left (y = +0.5 m)",
+    "missing_mode": "a mode at 10.0 Hz (zeta 1.5 %, the third bending shape sin(3 pi x/L) "
+                    "brought down by a modal stiffness change) that the ambient record of "
+                    "the bridge does not show",
+    "axle_load_scale": "every axle load times the scale (payload)",
+}
+
+
+def case_passages(case: str) -> list[dict]:
+    """The passages of ``case`` as the scenario states them (speed, t_entry, direction,
+    deck, track index, scenario track y)."""
+    c = _check(case)
+    out = []
+    for p in c.get("passages", P3):
+        if c["bridge"] == "eccentric":
+            out.append({**p, "track": 0, "track_y": 0.0})
+        else:
+            out.append({**p, "track": 0 if p["deck"] == "A" else 1,
+                        "track_y": -HALF if p["deck"] == "A" else HALF})
+    return out
+
+
+def _check(case: str) -> dict:
     if case not in CASES:
         raise ValueError(f"case={case!r} is not a hidden-effect case; choose one of "
                          f"{', '.join(CASE_NAMES)}")
     return CASES[case]
 
 
-def baseline_model(case: str, index: int):
-    """What the scenario says for passage ``index`` (0 or 1) with the TRUE modes: the
-    static axle loads as moving forces at the stated speed and track (no hidden effect)."""
-    _import_oma()
-    from oma.sim import PassageModel
-
-    c = _check_case(case)
-    p = case_passages(case)[index]
-    train = suspended_train() if c["train"] == "suspended" else moving_force_train()
-    return PassageModel(true_bridge(), train.as_moving_forces(), p["speed"],
-                        direction=p["direction"], t_entry=p["t_entry"], track_y=p["track_y"],
-                        meta={"case": case, "passage": index + 1, "model": "baseline"})
+def _effects(case: str) -> dict:
+    return dict(_check(case)["effects"])
 
 
-def _irregularity(p: dict, duration: float, seed: int):
-    """The hidden profile covering every wheel position from the run-in to the record end."""
-    from oma.sim import irregularity_profile
-    from oma.sim.simulate import RUN_IN
+def _true_bridge(case: str):
+    c = _check(case)
+    eff = _effects(case)
+    changes = {}
+    if "traffic_stiffness" in eff:
+        p = eff["traffic_stiffness"]
+        changes["frequency_scale"] = tuple((k - 1, p[f"frequency_scale_{k}"])
+                                           for k in (1, 2))
+    if "missing_mode" in eff:
+        changes["extra_mode"] = ((_third_bending(c["bridge"]), eff["missing_mode"]["frequency_hz"],
+                                  eff["missing_mode"]["damping_ratio"]),)
+    if "approach_transition" in eff:
+        o = eff["approach_transition"]
+        L = bridge(c["bridge"]).length
+        hang = ((-1.8, -0.01, 0.2), (L + 0.01, L + 1.8, 0.2))
+        changes["track"] = fe.Track(hanging=hang)
+    return bridge(c["bridge"], **changes)
 
-    ms = base_module()
-    length_train = moving_force_train().length
-    v = p["speed"]
-    back = v * (p["t_entry"] + RUN_IN) + length_train + 20.0
-    ahead = v * (duration - p["t_entry"]) + 20.0
-    if p["direction"] == "x+":
-        start, stop = -back, ms.SPAN + ahead
-    else:
-        start, stop = -ahead, ms.SPAN + back
-    t = CASES["track_irregularity"]["truth"]
-    prof = irregularity_profile(stop - start, kind=t["kind"], seed=seed, start=start,
-                                wavelengths=tuple(t["wavelengths_m"]))
-    return prof.scaled(t["scale"])
+
+_CACHE: dict = {}
 
 
-def true_model(case: str, index: int, duration: float | None = None):
-    """The TRUE passage model of passage ``index`` (0 or 1) of ``case``: the baseline
-    plus the hidden effect.  ``duration`` (s) is needed for the track-irregularity case
-    (the profile covers the record)."""
-    _import_oma()
-    from oma.sim import AmplitudeDamping, SpeedProfile, dip
+def _structure(br, track: int):
+    key = (repr(br), track)
+    if key not in _CACHE:
+        st = fe.build_structure(br, track)
+        _CACHE[key] = (st, fe._modal_terms(st))
+    return _CACHE[key]
 
-    c = _check_case(case)
-    t = c["truth"]
-    p = case_passages(case)[index]
-    m = baseline_model(case, index)
-    if c["train"] == "suspended":
-        m = m.replace(train=suspended_train(), vehicle_model="full")
-    if case == "amplitude_dependent_damping":
-        m = m.replace(amplitude_damping=AmplitudeDamping(t["coefficient"], t["exponent"]))
-    elif case == "track_irregularity":
-        if duration is None:
-            duration = record_duration(case, index)
-        m = m.replace(irregularity=_irregularity(p, duration, t["seeds"][index]))
-    elif case == "traffic_stiffness":
-        m = m.replace(bridge=m.bridge.with_frequencies(t["frequency_scale"]))
-    elif case == "approach_transition":
-        L = m.bridge.span
-        x = -t["centre_before_entry_m"] if p["direction"] == "x+" else L + t["centre_before_entry_m"]
-        m = m.replace(defects=(dip(x, t["depth_m"], t["length_m"]),))
-    elif case == "speed_variation":
-        m = m.replace(speed=SpeedProfile(p["speed"], t["acceleration"]))
-    elif case == "load_eccentricity":
-        m = m.replace(track_y=t["true_track_y"])
-    elif case == "axle_load_scale":
-        m = m.replace(axle_load_scale=t["scale"])
-    elif case == "missing_mode":
-        b = m.bridge.with_mode(t["frequency_hz"], t["damping_ratio"], sine_term=t["sine_term"],
-                               transverse=(1.0, 0.0), modal_mass=t["modal_mass_kg"])
-        m = m.replace(bridge=b)
-    return m.replace(meta={"case": case, "passage": index + 1, "model": "truth"})
+
+def _third_bending(bridge_name: str) -> int:
+    st, md = _structure(bridge(bridge_name), 0)
+    kinds = _kinds(st, md["phi"])
+    return [i for i, k in enumerate(kinds) if k == "bending"][2]
+
+
+def _kinds(st, phi) -> list[str]:
+    a = st.deck_dof[:, 0, 0]
+    b = st.deck_dof[:, 1, 0]
+    ok = (a >= 0) & (b >= 0)
+    out = []
+    for j in range(phi.shape[1]):
+        c = np.sum(phi[a[ok], j] * phi[b[ok], j])
+        out.append("bending" if c > 0 else "torsion")
+    return out
 
 
 def true_exit_time(case: str, index: int) -> float:
-    """Record time (s) at which the last axle leaves the span in the TRUE kinematics."""
-    ms = base_module()
+    """When the last axle leaves the girder (true kinematics), s."""
     p = case_passages(case)[index]
-    distance = ms.SPAN + moving_force_train().length
-    if case == "speed_variation":
-        _import_oma()
-        from oma.sim import SpeedProfile
-
-        prof = SpeedProfile(p["speed"], CASES[case]["truth"]["acceleration"])
-        prof.check_clears(distance)
-        return p["t_entry"] + float(prof.time_at(distance))
-    return p["t_entry"] + distance / p["speed"]
+    c = _check(case)
+    L = bridge(c["bridge"]).length
+    pos, _ = static_axles(c["train"])
+    sp_ = _speed(case, index)
+    t = np.arange(0.0, 120.0, 1e-4)
+    d = sp_.distance(t)
+    return float(p["t_entry"] + t[np.searchsorted(d, L - pos.min())])
 
 
-def exit_speed(case: str, index: int) -> float:
-    """Speed (m/s) when the last axle leaves the span, true kinematics."""
+def stated_exit_time(case: str, index: int) -> float:
     p = case_passages(case)[index]
-    if case != "speed_variation":
-        return float(p["speed"])
-    a = CASES[case]["truth"]["acceleration"]
-    return math.sqrt(p["speed"] ** 2 + 2 * a * (base_module().SPAN + moving_force_train().length))
+    c = _check(case)
+    pos, _ = static_axles(c["train"])
+    return p["t_entry"] + (bridge(c["bridge"]).length - pos.min()) / p["speed"]
+
+
+def _speed(case: str, index: int):
+    p = case_passages(case)[index]
+    acc = _effects(case).get("speed_variation", {}).get("acceleration", 0.0)
+    return fe.SpeedProfile(p["speed"], acc, v_min=0.3 * p["speed"])
 
 
 def record_duration(case: str, index: int) -> float:
-    """Length of the record, s: the train plus :data:`FREE_DECAY` of free vibration."""
-    n = int(math.ceil((true_exit_time(case, index) + FREE_DECAY) * FS)) + 1
+    n = int(np.ceil((true_exit_time(case, index) + FREE_DECAY) * FS))
     return n / FS
 
 
-# ============================================================================ records
-def noise(shape, rng: np.random.Generator) -> np.ndarray:
-    """Sensor noise: white (std :data:`NOISE_STD`) plus a slow drift (RMS :data:`DRIFT_RMS`)."""
-    n_ch, n = shape
-    t = np.arange(n) / FS
-    white = NOISE_STD * rng.standard_normal(shape)
-    n_sines = 6
-    f = rng.uniform(0.02, DRIFT_MAX_HZ, (n_ch, n_sines))
-    ph = rng.uniform(0.0, 2 * np.pi, (n_ch, n_sines))
-    amp = rng.rayleigh(1.0, (n_ch, n_sines))
-    drift = np.einsum("ck,ckn->cn", amp, np.sin(2 * np.pi * f[:, :, None] * t + ph[:, :, None]))
-    rms = np.sqrt(np.mean(drift ** 2, axis=1, keepdims=True))
-    return white + DRIFT_RMS * drift / rms
+def passage_model(case: str, index: int):
+    """(FE bridge, fe_model.Passage) of passage ``index`` (0-based) of ``case``: the truth."""
+    c = _check(case)
+    eff = _effects(case)
+    p = case_passages(case)[index]
+    br = _true_bridge(case)
+    L = br.length
+    profile = None
+    if "track_irregularity" in eff:
+        seed = 501 + p["track"]
+        profile = lambda x, s=seed: fe.fra_profile(x, s, 4)
+    if "approach_transition" in eff:
+        o = eff["approach_transition"]
+        x0 = -o["offset"] if p["direction"] == "x+" else L + o["offset"]
+        dip = fe.cosine_dip(x0, o["depth"], o["length"])
+        profile = dip if profile is None else (lambda x, a=profile, b=dip: a(x) + b(x))
+    coef = eff.get("amplitude_dependent_damping", {}).get("coefficient", 0.0)
+    scale = eff.get("axle_load_scale", {}).get("scale", 1.0)
+    ps = fe.Passage(train_vehicles(c["train"]), _speed(case, index), p["t_entry"],
+                    p["direction"], p["track"], profile=profile, amplitude_coefficient=coef,
+                    load_scale=scale)
+    return br, ps
 
 
-def passage_data(case: str, index: int, rng: np.random.Generator | None = None, *,
-                 with_noise: bool = True) -> np.ndarray:
-    """The record of passage ``index`` of ``case``, shape (6, n), m/s^2 (rounded to 1e-5)."""
-    _import_oma()
-    from oma.sim import simulate
-
-    ms = base_module()
-    duration = record_duration(case, index)
-    model = true_model(case, index, duration)
-    sensors = [(s["name"], s["x"], s["y"]) for s in ms.SENSORS]
-    data = simulate(model, fs=FS, duration=duration, sensors=sensors, dt=DT).record.data
-    if with_noise:
-        data = data + noise(data.shape, rng)
-    return np.round(data, int(round(-math.log10(QUANTUM))))
-
-
-def _rngs(case: str):
-    """Two generators for the noise of the passages of ``case`` (independent per case)."""
-    k = CASE_NAMES.index(case)
-    ss = np.random.SeedSequence([SEED, k])
-    return [np.random.default_rng(s) for s in ss.spawn(2)]
+def _clean(case: str, index: int) -> np.ndarray:
+    br, ps = passage_model(case, index)
+    st, md = _structure(br, ps.track)
+    c = _check(case)
+    sens = [(s["x"], s["y"]) for s in sensors(c["bridge"])]
+    run_in = 3.0 if "track_irregularity" in _effects(case) else 1.0
+    t, Y, _ = fe.simulate(br, ps, duration=record_duration(case, index) - 1.0 / FS,
+                          dt=DT, sensors=sens, run_in=run_in, structure=st, modal=md)
+    return Y
 
 
 def generate_case(case: str) -> list[np.ndarray]:
-    """Both records of ``case`` (data arrays (6, n), m/s^2)."""
-    _check_case(case)
-    return [passage_data(case, i, rng) for i, rng in enumerate(_rngs(case))]
+    """The recorded data (6, n) of every passage of ``case`` (seeded)."""
+    c = _check(case)
+    names = [s["name"] for s in sensors(c["bridge"])]
+    inv = [names.index(n) for n in c.get("invert", ())]
+    out = []
+    for i in range(len(case_passages(case))):
+        clean = _clean(case, i)
+        rng = np.random.default_rng([SEED, CASE_NAMES.index(case), i])
+        data, _ = fe.sensor_chain(clean, 1.0 / DT, FS, rng, invert=inv)
+        out.append(np.round(data / QUANTUM) * QUANTUM)
+    return out
+
+
+def generate_ambient(bridge_name: str) -> np.ndarray:
+    """10 minutes of ambient vibration of ``bridge_name`` (6, n) at AMBIENT_FS."""
+    br = bridge(bridge_name)
+    st, _ = _structure(br, 0)
+    sens = [(s["x"], s["y"]) for s in sensors(bridge_name)]
+    fs_in = 4 * AMBIENT_FS
+    clean = fe.ambient(br, sens, duration=AMBIENT_DURATION, fs=fs_in, rms=2.0e-3,
+                       seed=SEED + list(BRIDGES).index(bridge_name), structure=st)
+    rng = np.random.default_rng([SEED, 999, list(BRIDGES).index(bridge_name)])
+    data, _ = fe.sensor_chain(clean, fs_in, AMBIENT_FS, rng, noise_fraction=0.05,
+                              noise_floor=1e-5, offset_std=2e-5)
+    return np.round(data / QUANTUM) * QUANTUM
+
+
+def ambient_bridge(case: str) -> str:
+    """The bridge whose ambient record the scenario points at (the missing mode is the
+    mode that this record does not show)."""
+    return _check(case)["bridge"]
 
 
 # ============================================================================ files
-def _comments(case: str, index: int, n: int) -> list[str]:
-    ms = base_module()
-    pos = [[s["x"], s["y"], s["z"]] for s in ms.SENSORS]
-    return [f"oma hidden-effect sample record, passage {index + 1}: synthetic, "
-            "see sample_records/hidden/README.md",
+def _csv(data, fs, names, comments) -> bytes:
+    t = np.arange(data.shape[1]) / fs
+    buf = _stdio.StringIO()
+    buf.write("".join(f"# {c}\n" for c in comments))
+    buf.write(",".join(("time",) + tuple(names)) + "\n")
+    np.savetxt(buf, np.column_stack([t, np.asarray(data).T + 0.0]), delimiter=",",
+               fmt=["%.12g"] + ["%.5f"] * data.shape[0])
+    raw = buf.getvalue().encode("ascii")
+    out = _stdio.BytesIO()
+    with gzip.GzipFile(filename="", mode="wb", fileobj=out, mtime=0, compresslevel=9) as gz:
+        gz.write(raw)
+    return out.getvalue()
+
+
+def _comments(title: str, sens, fs, n) -> list[str]:
+    return [f"oma sample record {title}: synthetic, see sample_records/hidden/README.md",
             f"generated by sample_records/hidden/make_hidden.py with seed {SEED}; {n} samples",
-            f"fs: {FS:g}",
-            "units: " + json.dumps([s["units"] for s in ms.SENSORS]),
-            "directions: " + json.dumps([s["direction"] for s in ms.SENSORS]),
-            "positions: " + json.dumps(pos)]
+            f"fs: {fs:g}",
+            "units: " + json.dumps([s["units"] for s in sens]),
+            "directions: " + json.dumps([s["direction"] for s in sens]),
+            "positions: " + json.dumps([[s["x"], s["y"], s["z"]] for s in sens])]
 
 
 def _toml_value(v) -> str:
@@ -434,240 +517,279 @@ def _toml_value(v) -> str:
 
 
 def scenario_toml(case: str) -> str:
-    """The scenario file of ``case`` (no word about the hidden effect)."""
-    c = _check_case(case)
-    ms = base_module()
-    passages = case_passages(case)
-    out = ["# An oma sample scenario of sample_records/hidden: the bridge of",
-           "# sample_records/ (the same ambient record), two passages of the train below.",
-           "# Generated by make_hidden.py; paths are relative to this file.", "",
+    """The scenario file of ``case`` (no word about what is hidden)."""
+    c = _check(case)
+    br = bridge(c["bridge"])
+    out = ["# An oma sample campaign of sample_records/hidden (generated by make_hidden.py;",
+           "# paths are relative to this file).", "",
            "[bridge]",
-           f"span = {ms.SPAN!r}",
-           f"mass_per_length = {ms.MASS_PER_LENGTH!r}   # kg/m, uniform across the width "
-           "between the decks",
-           "decks = [ " + ", ".join(f'{{ name = "{k}", y = {v!r} }}' for k, v in ms.DECKS.items())
-           + " ]", ""]
-    for s in ms.SENSORS:
+           f"span = {br.length!r}",
+           "mass_per_length = 12000.0   # kg/m, uniform across the width between the decks",
+           f'decks = [ {{ name = "A", y = {-HALF!r} }}, {{ name = "B", y = {HALF!r} }} ]', ""]
+    if len(br.spans) > 1:
+        out += ["[bridge.continuous]", f"spans = {_toml_value(br.spans)}   # m, from the entry "
+                "abutment", ""]
+    out += ["[track]", 'kind = "ballasted"', "sleeper_spacing = 0.6", ""]
+    for s in sensors(c["bridge"]):
         out += ["[[sensors]]", f"name = \"{s['name']}\"", f"x = {s['x']!r}", f"y = {s['y']!r}",
                 f"z = {s['z']!r}", f"deck = \"{s['deck']}\"", f"direction = \"{s['direction']}\"",
                 f"units = \"{s['units']}\"", ""]
-    out += ["[ambient]", "file = \"../../ambient.csv.gz\"", ""]
-    train_name = "sample_train" if c["train"] == "moving_force" else "sample_train_cars"
-    for i, p in enumerate(passages):
-        if case == "load_eccentricity":
-            track = f"{{ y = {p['track_y']!r} }}   # the deck centreline"
+    out += ["[ambient]", f"file = \"../ambient_{ambient_bridge(case)}.csv.gz\"", ""]
+    tname = {"sample": "sample_train", "sample_cars": "sample_train_cars", "en57": "en57",
+             "acela": "acela"}[c["train"]]
+    for i, p in enumerate(case_passages(case)):
+        if c["bridge"] == "eccentric":
+            track = "{ y = 0.0 }   # the deck centreline"
         else:
             track = f"{{ deck = \"{p['deck']}\", y = {p['track_y']!r} }}"
-        out += [f"[[passages]]   # passage {i + 1}",
-                f"file = \"passage_{i + 1}.csv.gz\"",
+        out += [f"[[passages]]   # passage {i + 1}", f"file = \"passage_{i + 1}.csv.gz\"",
                 f"speed = {p['speed']!r}   # m/s at entry (axle detectors)",
-                f"t_entry = {p['t_entry']!r}",
-                f"direction = \"{p['direction']}\"",
-                f"track = {track}",
-                f"train = \"{train_name}\"", ""]
-    if c["train"] == "moving_force":
-        out += [f"[trains.{train_name}]   # one locomotive and three coaches: moving axle forces",
-                ""]
-        for v in ms.TRAIN_VEHICLES:
-            out += [f"[[trains.{train_name}.vehicles]]   # {v['name']}",
-                    "model = \"moving_force\"",
+                f"t_entry = {p['t_entry']!r}", f"direction = \"{p['direction']}\"",
+                f"track = {track}", f"train = \"{tname}\"", ""]
+    if c["train"] == "sample":
+        out += ["[trains.sample_train]   # one locomotive and three coaches: moving axle forces", ""]
+        for v in SAMPLE_VEHICLES:
+            out += [f"[[trains.sample_train.vehicles]]   # {v['name']}", "model = \"moving_force\"",
                     "axle_positions = " + _toml_value(v["axle_positions"]),
-                    "axle_loads = " + _toml_value(v["axle_loads"]) + "   # N", ""]
-    else:
-        out += [f"[trains.{train_name}]   # one locomotive and three coaches: pitch-plane cars",
+                    "axle_loads = " + _toml_value([v["axle_load"]] * 4) + "   # N", ""]
+    elif c["train"] == "sample_cars":
+        out += ["[trains.sample_train_cars]   # one locomotive and three coaches: pitch-plane cars",
                 "description = \"locomotive + 3 coaches, 16 axles, 1920 kN; car body, bogies "
                 "and wheelsets with primary and secondary suspensions\"", ""]
-        train = suspended_train(train_name)
-        for v, veh in zip(ms.TRAIN_VEHICLES, train.vehicles):
-            params = _car_parameters(v)
-            out += [f"[[trains.{train_name}.vehicles]]   # {v['name']}",
+        for v in SAMPLE_VEHICLES:
+            prm = sample_car(v)
+            out += [f"[[trains.sample_train_cars.vehicles]]   # {v['name']}",
                     "model = \"pitch_plane_car\""]
-            out += [f"{k} = {_toml_value(val)}" for k, val in params.items()]
-            out += ["axle_positions = " + _toml_value(veh.axle_positions),
-                    "axle_loads = " + _toml_value([round(a, 1) for a in veh.static_axle_loads])
-                    + "   # N (G = 9.81 m/s^2)", ""]
+            out += [f"{k} = {_toml_value(val)}" for k, val in prm.items()]
+            out += ["axle_positions = " + _toml_value(v["axle_positions"]), ""]
     return "\n".join(out)
+
+
+def _modes_json(bridge_name: str) -> list[dict]:
+    st, md = _structure(bridge(bridge_name), 0)
+    kinds = _kinds(st, md["phi"])
+    count = {"bending": 0, "torsion": 0}
+    out = []
+    for j in range(len(md["f"])):
+        if md["f"][j] > 35.0:
+            break
+        count[kinds[j]] += 1
+        out.append({"name": f"{kinds[j]}_{count[kinds[j]]}", "frequency_hz": round(md["f"][j], 4),
+                    "damping_ratio": round(float(md["zeta"][j]), 5),
+                    "modal_mass_kg": round(float(md["mm"][j]), 1)})
+    return out
 
 
 def truth(case: str) -> dict:
     """What is hidden in ``case`` (the content of its ``truth.json``)."""
-    c = _check_case(case)
-    ms = base_module()
+    c = _check(case)
+    eff = _effects(case)
+    effects = []
+    for name, prm in c["effects"]:
+        prm = dict(prm)
+        summary = SUMMARIES.get(name, "")
+        if name == "speed_variation":
+            summary += f" ({prm['acceleration']:+g} m/s^2)"
+        if name == "axle_load_scale":
+            summary += f" ({prm['scale']:g})"
+        if name == "track_irregularity":
+            x = np.linspace(-100, 300, 40001)
+            rms = float(np.sqrt(np.mean(fe.fra_profile(x, 501, 4) ** 2)))
+            prm = {"scale": round(rms * 1e3 / 2.074, 3)}
+            summary += f"; profile RMS {rms * 1e3:.2f} mm"
+        if name == "approach_transition":
+            prm = {"depth": prm["depth"]}
+        effects.append({"effect": name, "parameters": prm, "summary": summary})
+    expected = c.get("expected", effects[0]["effect"] if effects else "none")
+    st, md = _structure(_true_bridge(case), 0)
+    modes = _modes_json(c["bridge"])
+    if "traffic_stiffness" in eff or "missing_mode" in eff:
+        loaded = md["f_loaded"]
+        for j, m in enumerate(modes):
+            m["frequency_under_traffic_hz"] = round(float(loaded[j]), 4)
     passages = []
     for i, p in enumerate(case_passages(case)):
         passages.append({"passage": i + 1, "file": f"passage_{i + 1}.csv.gz",
                          "speed_at_entry": p["speed"], "t_entry": p["t_entry"],
                          "direction": p["direction"], "scenario_track_y": p["track_y"],
-                         "t_exit_true": round(true_exit_time(case, i), 6),
-                         "t_exit_stated": round(p["t_entry"] + (ms.SPAN + moving_force_train().length)
-                                                / p["speed"], 6),
-                         "speed_at_exit_true": round(exit_speed(case, i), 4),
+                         "true_track_y": bridge(c["bridge"]).tracks[p["track"]],
+                         "t_exit_true": round(true_exit_time(case, i), 4),
+                         "t_exit_stated": round(stated_exit_time(case, i), 4),
+                         "speed_at_exit_true": round(float(_speed(case, i).speed(
+                             true_exit_time(case, i) - p["t_entry"])), 3),
                          "duration": record_duration(case, i)})
-    return {"case": case, "effect": c["effect"], "summary": c["summary"],
-            "parameters": c["truth"],
-            "requires": ["vehicle_dynamics"] if (c["train"] == "suspended"
-                                                 and case != "vehicle_dynamics") else [],
-            "train": {"scenario_table": "sample_train" if c["train"] == "moving_force"
-                      else "sample_train_cars",
-                      "true_vehicle_model": "full" if c["train"] == "suspended"
-                      else "moving_force"},
-            "bridge": "true modes of sample_records/truth.json (make_samples.true_modes())",
-            "modes": [{k: m[k] for k in ("name", "frequency_hz", "damping_ratio", "modal_mass_kg")}
-                      for m in ms.true_modes()["modes"]],
+    pos, load = static_axles(c["train"])
+    return {"case": case, "effects": effects, "expected_verdict": expected,
+            "warnings_expected": list(c.get("invert", ())),
+            "requires": list(c.get("requires", ())),
+            "generator": "fe_model",
+            "bridge": {"name": c["bridge"], "description": BRIDGES[c["bridge"]]["description"],
+                       "spans": list(bridge(c["bridge"]).spans),
+                       "ambient": f"../ambient_{ambient_bridge(case)}.csv.gz"},
+            "modes": modes,
+            "train": {"name": c["train"], "model": {"sample": "moving_force",
+                                                    "sample_cars": "pitch_plane_car",
+                                                    "en57": "axle_double_oscillator",
+                                                    "acela": "pitch_plane_car"}[c["train"]],
+                      "n_axles": int(pos.size), "total_static_load_kN": round(load.sum() / 1e3, 2)},
             "passages": passages,
-            "noise": {"white_std": NOISE_STD, "drift_rms": DRIFT_RMS,
-                      "drift_max_hz": DRIFT_MAX_HZ, "quantum": QUANTUM},
-            "simulation": {"fs": FS, "dt": DT, "free_decay": FREE_DECAY, "seed": SEED}}
+            "sensor_chain": {"noise": "3 % of each channel's RMS (at least 5e-4 m/s^2)",
+                             "highpass_hz": 0.15, "antialias": "Butterworth 6, 0.4 fs",
+                             "fs": FS, "offset_std": 5e-4, "inverted": list(c.get("invert", ()))},
+            "simulation": {"dt": DT, "free_decay": FREE_DECAY, "seed": SEED}}
 
 
-def write_case(case: str, out_dir: str | Path = HERE) -> list[Path]:
-    """Write the folder ``out_dir / case`` (scenario, both records, truth); return the paths."""
-    ms = base_module()
+def write_case(case: str, out_dir=HERE) -> list[Path]:
+    c = _check(case)
     folder = Path(out_dir) / case
     folder.mkdir(parents=True, exist_ok=True)
+    for old in folder.glob("passage_*.csv.gz"):
+        old.unlink()
+    sens = sensors(c["bridge"])
     written = []
     for i, data in enumerate(generate_case(case)):
-        text = ms.csv_text(data, FS, comments=_comments(case, i, data.shape[1]), quantum=QUANTUM)
         path = folder / f"passage_{i + 1}.csv.gz"
-        ms._write_bytes(path, text.encode("ascii"))
+        path.write_bytes(_csv(data, FS, [s["name"] for s in sens],
+                              _comments(f"passage {i + 1}", sens, FS, data.shape[1])))
         written.append(path)
     for name, text in (("scenario.toml", scenario_toml(case)),
                        ("truth.json", json.dumps(truth(case), indent=1) + "\n")):
-        path = folder / name
-        path.write_text(text, encoding="ascii")
-        written.append(path)
+        (folder / name).write_text(text, encoding="ascii")
+        written.append(folder / name)
     return written
 
 
-def readme_text() -> str:
-    """The README of the folder (the table of hidden effects comes from :data:`CASES`)."""
-    rows = "\n".join(f"| `{k}` | `{c['effect']}` | {c['summary']} |" for k, c in CASES.items())
-    sv = "speed_variation"
-    p = case_passages(sv)
-    d = base_module().SPAN + moving_force_train().length
-    late = [true_exit_time(sv, i) - (p[i]["t_entry"] + d / p[i]["speed"]) for i in range(2)]
-    return _README.format(rows=rows, seed=SEED, noise=NOISE_STD, drift=DRIFT_RMS,
-                          drift_hz=DRIFT_MAX_HZ, free=FREE_DECAY,
-                          v1=exit_speed(sv, 0), v2=exit_speed(sv, 1), late1=late[0],
-                          late2=late[1])
+def write_ambient(bridge_name: str, out_dir=HERE) -> Path:
+    sens = sensors(bridge_name)
+    data = generate_ambient(bridge_name)
+    path = Path(out_dir) / f"ambient_{bridge_name}.csv.gz"
+    path.write_bytes(_csv(data, AMBIENT_FS, [s["name"] for s in sens],
+                          _comments(f"ambient ({bridge_name} bridge)", sens, AMBIENT_FS,
+                                    data.shape[1])))
+    return path
 
 
-def write_all(out_dir: str | Path = HERE, cases=None) -> list[Path]:
-    """Write the folders of ``cases`` (default all) and the README into ``out_dir``."""
+def write_all(out_dir=HERE, cases=None, progress=None) -> list[Path]:
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    cases = CASE_NAMES if cases is None else tuple(cases)
     written = []
-    for case in (CASE_NAMES if cases is None else cases):
+    for b in sorted({ambient_bridge(c) for c in cases}):
+        t0 = time.perf_counter()
+        written.append(write_ambient(b, out_dir))
+        if progress:
+            progress(f"ambient {b}: {time.perf_counter() - t0:.1f} s")
+    for case in cases:
+        t0 = time.perf_counter()
         written += write_case(case, out_dir)
+        if progress:
+            progress(f"{case}: {time.perf_counter() - t0:.1f} s")
     path = out_dir / "README.md"
     path.write_text(readme_text(), encoding="utf-8")
     written.append(path)
     return written
 
 
-_README = """\
-# Sample scenarios with hidden effects
+def readme_text() -> str:
+    rows = []
+    for k, c in CASES.items():
+        t = truth(k)
+        eff = "; ".join(f"`{e['effect']}` " + ", ".join(f"{n} = {v:g}" for n, v in
+                                                        e["parameters"].items())
+                        for e in t["effects"]) or "none"
+        rows.append(f"| `{k}` | {c['bridge']} | {c['train']} | {len(case_passages(k))} | {eff} "
+                    f"| `{t['expected_verdict']}`"
+                    + (f" (warning: {', '.join(t['warnings_expected'])})"
+                       if t["warnings_expected"] else "") + " |")
+    return _README.format(rows="\n".join(rows))
 
-Each folder is a measurement campaign on the bridge of `sample_records/` (15 m simply
-supported span, true modes 6.0 / 8.6 / 17.6 / 23.4 Hz, sensors `A1-A3` at y = -1.4 m
-and `B1-B3` at y = +1.4 m; see `../README.md`) with **one physical effect that the
-baseline model lacks**.  The diagnosis (`oma diagnose SCENARIO`) is told nothing about
-it: `scenario.toml` holds only what an engineer knows (bridge, sensors, entry speed,
-entry time, track, train), and the effect has to be found from the records.  This
-README and the `truth.json` of every folder say what is hidden; **the diagnosis code
-must never read them**.
+
+_README = """\
+# Measurement campaigns with hidden effects
+
+Each folder is a measurement campaign on a railway bridge with **physical effects that
+the baseline model lacks** (or none, in the controls).  The diagnosis
+(`oma diagnose SCENARIO`) is told nothing about them: `scenario.toml` holds only what an
+engineer knows (bridge, sensors, entry speed, entry time, track, train), and the effects
+have to be found from the records.  This README and the `truth.json` of every folder say
+what is hidden; **the diagnosis code must never read them**.
 
     oma diagnose sample_records/hidden/traffic_stiffness/scenario.toml --report out/
     python sample_records/hidden/make_hidden.py              # regenerate (seeded: same bytes)
     python sample_records/hidden/make_hidden.py --out DIR --case control
 
-## Files of each folder
+## What hides in each campaign
+
+| campaign | bridge | train | passages | hidden effects (true parameters) | expected verdict |
+|---|---|---|---|---|---|
+{rows}
+
+Parameters use the names of the toolkit's effect library: `traffic_stiffness`
+`frequency_scale_k` = loaded / ambient frequency of mode k (modes by frequency);
+`speed_variation` `acceleration` m/s^2 from the entry (negative: braking);
+`amplitude_dependent_damping` `coefficient` (m/s^2)^-1 in zeta = zeta0_scale zeta0 + c a;
+`approach_transition` `depth` m of a cosine dip 4 m long centred 2.25 m before the entry
+abutment (plus three hanging sleepers there); `load_eccentricity` `eccentricity` m;
+`track_irregularity` `scale` = the profile's RMS / 2.074 mm (FRA class 4 profile, nearest
+equivalent of a German low-interference profile times scale); `missing_mode`
+`frequency_hz`; `axle_load_scale` `scale`.  Campaigns with several effects list them in
+`truth.json` in the order a forward selection should find them; the suspended-train
+campaigns with a track defect also need the vehicle dynamics (`"requires"`).
+
+## Files
 
 | file | holds |
 |---|---|
-| `scenario.toml` | the campaign (SCENARIO.md format); `[ambient] file = "../../ambient.csv.gz"`: the shared ambient record of the same bridge |
-| `passage_1.csv.gz` | 21 m/s at entry, `x+`, track on deck A (y = -1.4 m), t_entry 2.0 s |
-| `passage_2.csv.gz` | 45 m/s at entry, `x-`, track on deck B (y = +1.4 m), t_entry 1.5 s |
-| `truth.json` | the hidden effect, its parameters, the true exit times |
+| `ambient_standard.csv.gz`, `ambient_eccentric.csv.gz`, `ambient_twin_deck.csv.gz`, `ambient_two_span.csv.gz` | 10 min of ambient vibration of each distinct bridge, 128 Hz |
+| `CAMPAIGN/scenario.toml` | the campaign (scenario format; `[track] kind = "ballasted"`, sleepers 0.6 m) |
+| `CAMPAIGN/passage_N.csv.gz` | passage N, 256 Hz, m/s^2: passage 1 21 m/s `x+` on track A (y = -1.4 m), passage 2 45 m/s `x-` on track B, passage 3 33 m/s `x+` on track B (EN57: 18 / 30 / 24 m/s) |
+| `CAMPAIGN/truth.json` | the hidden effects, the expected verdict and warnings, the FE modes at ambient level (and under traffic), true exit times |
 
-(In `load_eccentricity` the scenario puts both tracks on the centreline, `y = 0`.)
+Each record holds the approach (noise only), the train on the bridge and 8.5 s of free
+vibration after the last axle leaves (true kinematics).
 
-The records are gzipped CSV in the record format of SCENARIO.md (`time` + one column
-per sensor, `#` comments with `fs`, `units`, `directions`, `positions`), read directly by
-`oma.io.read`; 512 Hz, values in m/s^2 rounded to 1e-5.  Each record holds the approach
-(noise only), the train on the span and {free:g} s of free vibration after the last axle
-leaves the span (true kinematics).  Fitting an effect on one passage and validating on
-the other is meaningful: the speeds differ by a factor 2.1, the directions and tracks
-differ (torsion of opposite sign), and the noise is independent.
+## The bridges
+
+- `standard`: 15 m simply supported; two deck lines A and B at y = -1.4 / +1.4 m,
+  section mass 12 t/m uniform across the width; modes 6.0 (bending), 8.6 and 17.5
+  (torsion), 23.8 (bending), 27.2 Hz (torsion); damping 1.5 / 2.0 / 1.8 / 1.2 %.
+- `eccentric`: the same bridge with one track 0.5 m left of the centreline.
+- `twin_deck`: a double-deck bridge (two girders side by side joined by the slab and the
+  ballast): close in-phase and anti-phase modes at 9.6 and 11.6 Hz.
+- `two_span`: a girder continuous over two spans, 12 m + 15 m (pier at x = 12 m), the
+  standard section; sensors at x = 6, 9 (span 1) and 19.5 m (span 2).
 
 ## How the records are made
 
-`oma.sim.simulate` (Newmark, `dt = 1/4096` s: 8 steps per output sample; with it the
-simulator reproduces the closed-form base passages of `sample_records/` within about 0.2 % of
-their RMS, where coarser steps lose accuracy in accelerations) on the **true** bridge: the four
-true modes (frequencies, damping ratios, modal masses 90 000 kg bending / 30 000 kg
-torsion, exact sine shapes) of `make_samples.true_modes()`, with the hidden effect
-added to the passage model.  Sensor noise on every channel: white Gaussian, std
-{noise:g} m/s^2 (as the base passages), plus a slow drift (six random sinusoids below
-{drift_hz:g} Hz, RMS {drift:g} m/s^2).  Seed {seed}; one independent noise stream per
-case and passage.
+A direct finite-element train-track-bridge model (`fe_model.py`, numpy and scipy only):
+Euler-Bernoulli Hermite elements (0.3 m) for the two deck lines, coupled across the
+width by the section's anti-phase bending and torsion stiffness; the track as its own
+beam (two UIC60 rails) on rail pads, sleeper masses every 0.6 m and ballast springs and
+dampers resting on the deck nodes, continued 12 m onto elastic approach embankments on
+both sides, so that every axle load is spread over the sleepers by the rail; wheels on
+linearised Hertz contact springs; vehicles as moving forces, axle double oscillators
+(EN57) or pitch-plane cars (the sample train's cars, ACELA); rail profiles (FRA class 4,
+the approach dip); modal damping per mode, optionally growing with the running modal
+acceleration amplitude; per-mode stiffness changes K' = K - M Phi diag(Delta) Phi^T M.
+Newmark average acceleration on the whole coupled system with dt = 1/512 s (the system
+matrix is factorised once; the moving contacts enter as a low-rank update).  Verified
+against closed forms (Fryba moving force, Yang & Yau sprung mass, beam frequencies) and
+against the toolkit's simulator on the physics both share (`tests/reference/test_fe_model.py`).
 
-The **baseline** that the diagnosis starts from is the scenario taken literally: the
-modes identified from the ambient record, damping from the free decays, and the train's
-static axle loads as moving forces (`train.as_moving_forces()`) at the entry speed on
-the stated track.  With the true modes, that baseline reproduces the `control` records to
-the noise, and each other case differs from it by far more than the noise
-(`tests/test_hidden_scenarios.py`).
+Ambient records: modal superposition of the FE modes below 60 Hz under independent white
+forces at every deck node, 10 min.
 
-## What is hidden
+Every channel goes through a sensor chain: sensor noise (3 % of the channel's RMS, at
+least 5e-4 m/s^2; 5 % for the ambient records), a first-order high-pass at 0.15 Hz (AC
+coupling), an anti-alias low-pass (Butterworth, order 6, at 0.4 times the recorded
+rate), decimation to the recorded rate and a DC offset (std 5e-4 m/s^2); values rounded
+to 1e-5 m/s^2.  In `inverted_sensor` the sensor B2 is mounted upside down.
 
-| case | effect | parameters |
-|---|---|---|
-{rows}
-
-Notes
-
-- The suspended train (`vehicle_dynamics`, `track_irregularity`, `approach_transition`)
-  is the sample train as four pitch-plane cars with the same axle positions and static
-  axle loads; the scenario's `sample_train_cars` table gives every parameter (wheelsets
-  2 200 / 1 700 kg, bogies 3 600 / 2 800 kg, primary 2.4 / 1.5 MN/m per wheelset,
-  secondary 1.0 / 0.45 MN/m per bogie).  Its bogie bounce (5.8 / 5.2 Hz) sits near the
-  first bridge modes and the unsprung masses on the span are a sizeable share of the
-  torsion modal mass, so the interaction changes the response under the train by about
-  as much as the response itself (while the train is on the span; the free decay
-  differs much less).  In `track_irregularity` and `approach_transition` the vehicle
-  dynamics is present too (an irregularity reaches the deck only through the vehicles):
-  their effect is the profile **on top of** the vehicle dynamics, and the records
-  differ from a vehicle-dynamics-only simulation by far more than the noise.
-  `truth.json` lists `"requires": ["vehicle_dynamics"]` for them.
-- `track_irregularity`: the profile is random, so it cannot be matched in time; judge it
-  on spectra and band RMS.  In the vocabulary of `oma.sim.effects.TrackIrregularity`
-  (a German low-interference profile times `scale`), the same RMS is `scale`
-  = 12.13 / 2.074 = 5.85; the FRA spectrum has more long wavelengths than the German
-  one, so the shapes differ, as they would for a measured track.  (A German
-  high-interference track, 3.4 mm RMS, left a validation spectral error that fell by
-  only 30 %: one short passage over a random profile varies by 20-50 % in band power,
-  which is the floor of any spectral judgement; the case uses a poor track so that the
-  effect stands well above that floor.)
-- `approach_transition`: the effect library's default dip is centred 2.0 m before the
-  abutment and 4.0 m long; the hidden dip (centred 2.25 m before, 4.0 m, 12 mm) is
-  close to it but not the same, as in a real case.
-- `speed_variation`: the scenario gives only the entry speed; the last axle of passage 1
-  leaves the span at {v1:.1f} m/s, {late1:.2f} s later than at constant speed, that of
-  passage 2 at {v2:.1f} m/s, {late2:.3f} s later (the slow passage shows the effect most).
-- `amplitude_dependent_damping`: the law of `oma.sim.AmplitudeDamping` (`zeta0` the true
-  ambient damping, coefficient 0.03 per m/s^2 for every mode, exponent 1).
-- `load_eccentricity`: the scenario's tracks are on the centreline (`track = {{ y = 0.0 }}`),
-  where the torsion modes have no shape, so the baseline excites no torsion.
-- `missing_mode`: the ambient record is the shared one of the four-mode bridge, as if the
-  ambient loads did not excite the fifth mode (think of a mode of the track and ballast
-  layer, or a coupled mode the four-mode set lacks).  Both passages excite it under the
-  train: the mode alone gives a forced response of about 320 x the noise RMS at 21 m/s
-  and 180 x at 45 m/s; it rings much less in the free decay.  Its frequency lies 16 %
-  above torsion_1 and its shape (0.71, -1, 0.71 on both lines at L/4, L/2, 3L/4) is
-  told apart from bending_1 (0.71, 1, 0.71) by the midspan sensors.  With the three sensors per line at L/4, L/2, 3L/4
-  its shape (0.71, -1, 0.71 on both lines) is told apart from bending_1 (0.71, 1, 0.71).
-- `control` must give the verdict `"none"`.
+The **baseline** the diagnosis starts from is the scenario taken literally: the modes
+identified from the ambient record, the train's static axle loads spread by the track as
+`[track]` says, at the stated speed on the stated track.  With nothing hidden (the
+controls) it differs from the records only by the noise and the model-form error of a
+modal model against the finite-element one.
 """
 
 
@@ -677,10 +799,10 @@ def main(argv=None) -> int:
     parser.add_argument("--case", action="append", choices=CASE_NAMES,
                         help="only this case (repeatable); default every case")
     args = parser.parse_args(argv)
-    paths = write_all(args.out, args.case)
-    for p in paths:
-        print(f"{p.stat().st_size / 1e6:8.3f} MB  {p}")
-    print(f"{sum(p.stat().st_size for p in paths) / 1e6:8.3f} MB in all")
+    t0 = time.perf_counter()
+    paths = write_all(args.out, args.case, progress=lambda m: print(m, flush=True))
+    total = sum(p.stat().st_size for p in paths)
+    print(f"{total / 1e6:.3f} MB written in {time.perf_counter() - t0:.0f} s")
     return 0
 
 
