@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import sys
 import time
 import warnings
 from pathlib import Path
@@ -60,10 +61,22 @@ def remove_spikes(data: np.ndarray, *, threshold: float = 12.0, max_run: int = 3
     return out, fixed
 
 
+def _peak_rss_mb() -> float:
+    """Peak resident memory of this process so far, MB (NaN where unknown)."""
+    try:
+        import resource
+
+        kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+        return float(kb) / 1024.0 if sys.platform != "darwin" else float(kb) / 2 ** 20
+    except (ImportError, OSError):
+        return float("nan")
+
+
 def _error_result(path, name, t0, message, **extra):
     row = {"path": path, "record": name, "start": None, "start_source": "",
             "channels": [], "fs": np.nan, "duration_s": np.nan, "error": message,
             "notes": "", "seconds": time.perf_counter() - t0, "worker": os.getpid(),
+            "worker_rss_mb": _peak_rss_mb(),
             "frequency_hz": [], "damping_ratio": [], "frequency_std": [], "damping_std": [],
             "quality": [], "shape_re": [], "shape_im": []}
     row.update(extra)
@@ -101,7 +114,8 @@ def identify_record(path, method: str = "ssi-cov", identify_options=None,
         ``path``, ``record`` (file name), ``start`` (datetime or None),
         ``start_source``, ``channels`` (the file's channels), ``fs`` (Hz),
         ``duration_s``, ``error`` ('' or why it failed), ``notes``, ``seconds``
-        (wall time), ``worker`` (process id) and per mode the lists
+        (wall time), ``worker`` (process id), ``worker_rss_mb`` (its peak
+        resident memory so far, MB) and per mode the lists
         ``frequency_hz``, ``damping_ratio``, ``frequency_std``,
         ``damping_std``, ``quality`` (class or ''), ``shape_re`` and
         ``shape_im`` (flattened mode-major, ``n_modes x n_channels``).
@@ -180,5 +194,5 @@ def identify_record(path, method: str = "ssi-cov", identify_options=None,
                frequency_std=per_mode("frequency_std"), damping_std=per_mode("damping_std"),
                quality=quality, shape_re=shapes.real.T.ravel().tolist(),
                shape_im=shapes.imag.T.ravel().tolist(), notes="; ".join(notes),
-               seconds=time.perf_counter() - t_begin)
+               seconds=time.perf_counter() - t_begin, worker_rss_mb=_peak_rss_mb())
     return res

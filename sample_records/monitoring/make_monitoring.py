@@ -54,9 +54,13 @@ AMPLITUDES = np.array([1.0, 0.7, 0.5, 0.4])
 T_REF = 10.0  # degC
 
 
-def mode_shapes() -> np.ndarray:
-    """Mode shapes at the six channels, shape (6, 4): bending 1, torsion 1, bending 2, torsion 2."""
-    x, y = POSITIONS[:, 0], POSITIONS[:, 1]
+def mode_shapes(positions=None) -> np.ndarray:
+    """Mode shapes at the sensors, shape (n, 4): bending 1, torsion 1, bending 2, torsion 2.
+
+    ``positions`` (n, 3), m, default the six sensors of the campaign.
+    """
+    pos = POSITIONS if positions is None else np.asarray(positions, float)
+    x, y = pos[:, 0], pos[:, 1]
     s1, s2, side = np.sin(np.pi * x / 30.0), np.sin(2 * np.pi * x / 30.0), np.sign(y)
     return np.column_stack([s1, s1 * side, s2, s2 * side])
 
@@ -89,8 +93,8 @@ def true_frequencies(temperature, damaged=False) -> np.ndarray:
     return np.where(dmg, f * (1.0 - DAMAGE_LOSS), f)
 
 
-def simulate(freqs, damping, duration, fs, rng, noise=0.10) -> np.ndarray:
-    """Ambient response at the six channels, m/s^2, shape (6, n): modal superposition.
+def simulate(freqs, damping, duration, fs, rng, noise=0.10, positions=None) -> np.ndarray:
+    """Ambient response at the sensors, m/s^2, shape (n_sensors, n): modal superposition.
 
     Each modal coordinate is white noise through the discrete-time resonator whose
     poles are ``exp(lambda dt)``, ``lambda = -zeta w +- i w sqrt(1 - zeta^2)``; it is
@@ -99,7 +103,7 @@ def simulate(freqs, damping, duration, fs, rng, noise=0.10) -> np.ndarray:
     """
     n = int(round(duration * fs))
     burn = int(20 * fs)
-    phi = mode_shapes()
+    phi = mode_shapes(positions)
     q = np.empty((freqs.size, n))
     for k, (f, z) in enumerate(zip(freqs, damping)):
         w = 2 * np.pi * f

@@ -1,0 +1,173 @@
+"""oma monitor: records per second on 1 and 2 Dask workers against a plain serial loop,
+driver and worker peak memory, and a projection to a large monitoring network.
+
+    python benchmarks/bench_monitor.py                 # 64 records of 150 s (a few minutes)
+    python benchmarks/bench_monitor.py --records 32    # shorter
+
+Every variant identifies the same generated records with the same settings
+(``oma.monitor.identify_record``: read, clean, SSI-cov at orders 2..40 with the
+automatic selection and its uncertainty).  The Dask runs go through
+``oma.monitor.run`` in a fresh driver process each (so its peak memory is its
+own); the rate is the steady one, from the first to the last record done
+(cluster start-up reported apart).  The projection scales the measured cost of
+one 10-minute record of 50 sensors to a year of hourly records on 100 bridges.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+ORDERS = (2, 41, 2)
+
+
+def _generator():
+    spec = importlib.util.spec_from_file_location(
+        "make_monitoring", ROOT / "sample_records" / "monitoring" / "make_monitoring.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _rss_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def driver(args) -> int:
+    """One monitoring run in this process; prints a JSON line."""
+    from oma.monitor import run
+
+    paths = sorted(Path(args.folder).glob("*.csv.gz"))[: args.n]
+    stamps = []
+    t0 = time.perf_counter()
+    res = run(paths, out=Path(args.out), temperature=Path(args.folder) / "temperature.csv",
+              workers=args.workers, identify_options={"orders": range(*ORDERS)}, report=False,
+              train_records=max(8, len(paths) // 4),
+              progress=lambda d, n, f, e: stamps.append(time.perf_counter()))
+    wall = time.perf_counter() - t0
+    from oma.monitor.store import read_parts
+
+    parts = read_parts(args.out)
+    steady = (len(stamps) - 1) / (stamps[-1] - stamps[0]) if len(stamps) > 2 else float("nan")
+    print(json.dumps({"workers": args.workers, "n": len(paths), "wall_s": wall,
+                      "startup_s": stamps[0] - t0 if stamps else float("nan"),
+                      "steady_rate": steady, "driver_rss_mb": _rss_mb(),
+                      "worker_rss_mb": float(parts["worker_rss_mb"].max()),
+                      "failed": int((res.records["error"] != "").sum())}))
+    return 0
+
+
+def _run_driver(folder, n, workers, out):
+    cmd = [sys.executable, __file__, "--driver", "--folder", str(folder), "--n", str(n),
+           "--workers", str(workers), "--out", str(out)]
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    if r.returncode:
+        raise RuntimeError(f"driver run failed:\n{r.stderr[-3000:]}")
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def _big_record_cost(gen, tmp: Path) -> tuple[float, float]:
+    """Seconds and peak MB to identify one 10-minute record of 50 sensors at 50 Hz."""
+    import numpy as np
+
+    from oma.core import Record
+    from oma.monitor import identify_record
+
+    rng = np.random.default_rng(1)
+    pos = np.column_stack([np.tile(np.linspace(1.5, 28.5, 25), 2),
+                           np.repeat([3.0, -3.0], 25), np.zeros(50)])
+    data = gen.simulate(gen.BASE_FREQUENCIES, gen.BASE_DAMPING, 600.0, 50.0, rng,
+                        positions=pos)
+    rec = Record(np.round(data, 6), 50.0, [f"S{i:02d}" for i in range(50)], positions=pos)
+    path = tmp / "big" / "2026-01-05T00-00.csv.gz"
+    path.parent.mkdir()
+    gen._csv_gz(rec, path)
+    before = _rss_mb()
+    t = time.perf_counter()
+    res = identify_record(str(path), "ssi-cov", {"orders": range(*ORDERS)})
+    sec = time.perf_counter() - t
+    if res["error"]:
+        raise RuntimeError(res["error"])
+    return sec, max(_rss_mb() - before, 0.0)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--records", type=int, default=64, help="records in the campaign (default 64)")
+    p.add_argument("--duration", type=float, default=150.0, help="record length, s (default 150)")
+    p.add_argument("--driver", action="store_true", help=argparse.SUPPRESS)
+    p.add_argument("--folder", help=argparse.SUPPRESS)
+    p.add_argument("--n", type=int, help=argparse.SUPPRESS)
+    p.add_argument("--workers", type=int, help=argparse.SUPPRESS)
+    p.add_argument("--out", help=argparse.SUPPRESS)
+    a = p.parse_args(argv)
+    if a.driver:
+        return driver(a)
+    from oma.monitor import identify_record
+
+    gen = _generator()
+    with tempfile.TemporaryDirectory(prefix="bench-monitor-") as tmpd:
+        tmp = Path(tmpd)
+        camp = tmp / "campaign"
+        t = time.perf_counter()
+        info = gen.make_campaign(camp, n_records=a.records, duration=a.duration, fs=50.0,
+                                 anomalies=False)
+        print(f"generated {a.records} records of {a.duration:g} s x 6 channels at 50 Hz in "
+              f"{time.perf_counter() - t:.1f} s", flush=True)
+        paths = [str(x) for x in info["records"]]
+        identify_record(paths[0], "ssi-cov", {"orders": range(*ORDERS)})  # warm: imports
+        t = time.perf_counter()
+        for x in paths:
+            identify_record(x, "ssi-cov", {"orders": range(*ORDERS)})
+        serial = len(paths) / (time.perf_counter() - t)
+        serial_rss = _rss_mb()
+        print(f"serial loop: {serial:.2f} records/s", flush=True)
+        rows = []
+        for w in (1, 2):
+            r = _run_driver(camp, len(paths), w, tmp / f"out{w}")
+            rows.append(r)
+            print(f"dask {w} worker(s): {r['steady_rate']:.2f} records/s", flush=True)
+        quarter = _run_driver(camp, max(16, len(paths) // 4), 2, tmp / "outq")
+        big_s, big_mb = _big_record_cost(gen, tmp)
+    print()
+    print(f"| variant | records | records/s | vs serial | start-up s | wall s | driver peak MB "
+          f"| worker peak MB |")
+    print("|---|---|---|---|---|---|---|---|")
+    print(f"| serial loop | {len(paths)} | {serial:.2f} | 1.00x | - | {len(paths) / serial:.1f} | "
+          f"{serial_rss:.0f} (loop process) | - |")
+    for r in rows + [quarter]:
+        print(f"| dask, {r['workers']} worker(s) | {r['n']} | {r['steady_rate']:.2f} | "
+              f"{r['steady_rate'] / serial:.2f}x | {r['startup_s']:.1f} | {r['wall_s']:.1f} | "
+              f"{r['driver_rss_mb']:.0f} | {r['worker_rss_mb']:.0f} |")
+    eff = rows[1]["steady_rate"] / (2 * serial)
+    n_rec = 8760 * 100
+    cpu = n_rec * big_s
+    print()
+    print(f"one 10-minute record of 50 sensors at 50 Hz: {big_s:.1f} s to read and identify "
+          f"(+{big_mb:.0f} MB peak); parallel efficiency on 2 workers {eff:.2f}")
+    print(f"a year of hourly records on 100 bridges = {n_rec:,} records = "
+          f"{cpu / 3600:,.0f} CPU hours")
+    print()
+    print("| workers | wall time for one year of 100 bridges | records/s |")
+    print("|---|---|---|")
+    for n in (8, 32, 128, 512):
+        wall = cpu / (n * min(eff, 1.0))
+        print(f"| {n} | {wall / 3600:,.1f} h ({wall / 86400:,.2f} days) | {n_rec / wall:.1f} |")
+    print()
+    print(f"driver peak memory: {quarter['driver_rss_mb']:.0f} MB for {quarter['n']} records, "
+          f"{rows[1]['driver_rss_mb']:.0f} MB for {rows[1]['n']} records "
+          "(the driver holds the modes only, about 1 kB per record)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
