@@ -21,6 +21,7 @@ SUFFIXES = {
     ".uff": "uff", ".unv": "uff",
     ".zip": "zip",
     ".gz": "gz",
+    ".v2": "cosmos", ".v2c": "cosmos",
 }
 
 #: format name -> options it accepts besides the common ones
@@ -32,7 +33,7 @@ FORMATS = {
     "hdf5": ("dataset", "allow_external", "max_bytes"),
     "tdms": ("group", "max_bytes"),
     "uff": ("max_bytes",),
-    "cosmos": ("member", "max_bytes"),
+    "cosmos": ("max_bytes",),
     "zip": ("member",) + _TEXT,
     "gz": _TEXT,
 }
@@ -47,7 +48,8 @@ def format_of(path, format=None, *, writing=False) -> str:
     if format is not None:
         fmt = str(format).lower().lstrip(".")
         fmt = {"h5": "hdf5", "hdf": "hdf5", "txt": "csv", "tsv": "csv", "asc": "ascii",
-               "unv": "uff", "uff58": "uff", "matlab": "mat"}.get(fmt, fmt)
+               "unv": "uff", "uff58": "uff", "matlab": "mat", "v2": "cosmos",
+               "csmip": "cosmos"}.get(fmt, fmt)
         if fmt not in table:
             raise ValueError(f"format={format!r} is not known; choose one of {', '.join(table)}")
         return fmt
@@ -78,6 +80,8 @@ def _reader(fmt):
         from .matlab import read_mat as f
     elif fmt == "tdms":
         from .tdms import read_tdms as f
+    elif fmt == "cosmos":
+        from .cosmos import read_cosmos as f
     else:
         from .uff import read_uff as f
     return f
@@ -92,10 +96,11 @@ def read(path, format=None, **options):
         The file.  Its suffix picks the format: ``.csv .txt .tsv`` (delimited
         text), ``.asc .dat`` (plain ASCII matrix), ``.mat`` (MATLAB v5 / v7.3),
         ``.h5 .hdf5`` (HDF5), ``.tdms`` (NI TDMS), ``.uff .unv`` (UFF 58),
-        ``.zip`` (one text record inside), ``.gz`` (gzipped text).
+        ``.zip`` (one text record inside, or the ``.v2`` files of an event),
+        ``.gz`` (gzipped text), ``.v2`` (COSMOS / CSMIP Volume 2).
     format : str, optional
         Override the suffix: ``'csv'``, ``'ascii'``, ``'mat'``, ``'hdf5'``,
-        ``'tdms'``, ``'uff'``, ``'zip'``, ``'gz'``.
+        ``'tdms'``, ``'uff'``, ``'zip'``, ``'gz'``, ``'cosmos'``.
     fs : float, optional
         Sampling rate, Hz.  Required when the file does not give it (plain
         ASCII matrices); when the file gives it too, the two must agree.
@@ -126,10 +131,17 @@ def read(path, format=None, **options):
         flagged dead.
     t0 : datetime or float, optional
         Start time, overriding the file's.
+    max_bytes : int or str, optional
+        Read limit: archives that inflate beyond it, datasets that declare
+        more, are refused before they are loaded (default 4 GiB, or the
+        environment variable ``OMA_MAX_READ_BYTES``; e.g. ``'512M'``).
     **options
-        Format specific: ``delimiter``, ``header``, ``time_column``,
-        ``decimal`` (text); ``variable`` (mat); ``dataset`` (hdf5); ``group``
-        (tdms); ``member`` (zip).
+        Format specific: ``delimiter``, ``header``, ``time_column`` (name,
+        0-based index, or False for none), ``time_unit`` (``'s'``, ``'ms'``,
+        ``'min'``...), ``decimal`` (text); ``variable`` (mat); ``dataset``
+        (hdf5); ``allow_external`` (hdf5, mat v7.3: follow links and storage
+        outside the file, trusted files only); ``group`` (tdms); ``member``
+        (zip).
 
     Returns
     -------
