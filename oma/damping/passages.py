@@ -548,7 +548,8 @@ def _passage_damping(passage, band, n_modes, method, t_entry, t_exit, speed, spa
                                            step=start_step, min_duration=min_free)
             from .trust import rate_fit
 
-            est = rate_fit(est, decay, modes=modes, later=later, single=single)
+            est = rate_fit(est, decay, modes=modes, later=later, single=single,
+                           require_spread=uncertainty)
             if spike_kept and est.quality == "good":
                 est = est.with_quality("uncertain", (f"fitted on channels the quality check "
                                                      f"flags for spikes ({', '.join(spike_kept)})",))

@@ -198,7 +198,8 @@ def combine_spread(ref: DampingEstimate, later, single):
 
 def rate_fit(estimate: DampingEstimate, decay=None, *, modes=None, later=(), single=(),
              mode_tolerance: float = 0.03, max_spread: float = 0.3,
-             max_later_change: float = 0.25, check_start: bool = True) -> DampingEstimate:
+             max_later_change: float = 0.25, check_start: bool = True,
+             require_spread: bool = False) -> DampingEstimate:
     """The fit with its uncertainty, quality flag ('good', 'uncertain', 'bad') and reasons.
 
     Parameters
@@ -219,6 +220,9 @@ def rate_fit(estimate: DampingEstimate, decay=None, *, modes=None, later=(), sin
         (forced vibration at the start of the decay, or amplitude-dependent damping).
     check_start : bool
         Run the envelope and instantaneous-frequency checks.
+    require_spread : bool
+        A fit without any refit to estimate its spread (a decay too short for
+        a later start, one channel) is at best 'uncertain'.
 
     Returns
     -------
@@ -275,6 +279,9 @@ def rate_fit(estimate: DampingEstimate, decay=None, *, modes=None, later=(), sin
         elif np.isfinite(zs) and z > 0 and zs / z > max_spread:
             unsure.append(f"zeta at {f:.2f} Hz scatters by {100 * zs / z:.0f} % over start "
                           "times and channels")
+    if require_spread and not len(later) and not len(single):
+        unsure.append("no uncertainty estimate: the decay is too short for a later start and "
+                      "there is one channel")
     quality = "bad" if bad else ("uncertain" if unsure else "good")
     src = []
     if len(later):

@@ -86,6 +86,7 @@ def test_start_check_moves_past_forced_vibration():
     plain = passage_damping(rec, t_entry=2.0, t_exit=6.0, band=(6.0, 11.0))
     assert plain.meta["start_check"] is False          # axle times given: trusted
     assert abs(plain.estimates[0].damping_ratio[0] / 0.02 - 1) > 0.10
+    assert plain.estimates[0].quality != "good"        # ... but the checks see the forcing
     checked = passage_damping(rec, t_entry=2.0, t_exit=6.0, band=(6.0, 11.0), start_check=True)
     assert checked.meta["t_fit"][0] > 6.0
     assert checked.estimates[0].damping_ratio[0] == pytest.approx(0.02, rel=0.07)

@@ -68,3 +68,77 @@ def test_damage_lowers_frequencies(fits):
     # the third mode drops the most: about 10 % per damage state
     assert f["M1"][:, 2].mean() / f["M0"][:, 2].mean() < 0.93
     assert f["M2"][:, 2].mean() / f["M1"][:, 2].mean() < 0.93
+
+
+UNIBW = DATA.parent / "unibw_munich_test_bridge"
+METHODS = ["prony", "matrix_pencil", "era", "log_decrement"]
+
+
+def _print_table(title, df):
+    cols = ["file", "method", "frequency_hz", "damping_ratio", "damping_std", "quality",
+            "residual", "error"]
+    show = df[[c for c in cols if c in df.columns]].copy()
+    show["file"] = [Path(str(v)).name for v in show["file"]]
+    with __import__("pandas").option_context("display.width", 200, "display.max_rows", 200):
+        print(f"\n{title}\n{show.to_string(index=False)}")
+
+
+def _honest(df):
+    """A fit with a relative residual above 0.5 is never 'good'; zeta < 0.05 % never 'good'."""
+    fitted = df[df["frequency_hz"].notna()]
+    assert not ((fitted["residual"] > 0.5) & (fitted["quality"] == "good")).any()
+    assert not ((fitted["damping_ratio"] < 5e-4) & (fitted["quality"] == "good")).any()
+    assert set(df["quality"]) <= {"good", "uncertain", "bad"}
+
+
+def test_ufjf_impacts_every_method_with_defaults():
+    """Pure free decays from the first sample (the impact), automatic bands, every method."""
+    if not DATA.is_dir():
+        pytest.skip(f"real data not found at {DATA.resolve()}")
+    from oma.damping import damping_table
+    from oma.io import read
+
+    files = [DATA / f"{st}_001.mat" for st in STATES]
+    recs = [read(f, fs=500.0) for f in files]
+    table = damping_table(recs, names=[f.name for f in files], free_decay=True, method="all",
+                          with_mean=False)
+    _print_table("UFJF frame, impact free decays, every method (defaults)", table)
+    _honest(table)
+    assert (table["error"] == "").all()
+    per = table[table["passage"] == 1]
+    # the intact frame's isolated 15 Hz and 41.5 Hz modes are found by every method
+    for f0 in (14.7, 41.6):
+        rows = per[np.abs(per["frequency_hz"] - f0) / f0 < 0.03]
+        assert set(rows["method"]) == set(METHODS), f0
+        assert rows["damping_ratio"].between(0.001, 0.05).all()
+    assert (table["quality"] == "good").any()
+    assert (table["quality"] != "good").any()      # the side peak near 5.5 Hz is not
+    assert np.isfinite(per["damping_std"]).all()
+
+
+def test_unibw_ambient_record_is_no_free_decay():
+    """The UniBw record holds a support-load test at ambient level: no free decay.
+
+    With defaults the energy envelope picks a 1.6 s stretch after the last burst at
+    554 s; with the exit given and a band around the 5.9 Hz peak, every method fits
+    something.  None of it may be rated good: ambient vibration is no free decay.
+    """
+    if not UNIBW.is_dir():
+        pytest.skip(f"real data not found at {UNIBW.resolve()}")
+    from oma.damping import damping_table
+    from oma.io import read
+
+    path = next(UNIBW.glob("*.zip"))
+    rec = read(path)
+    table = damping_table([rec], names=[path.name], method="all", with_mean=False)
+    _print_table("UniBw, defaults", table)
+    _honest(table)
+    assert not (table["quality"] == "good").any()
+    acc = rec.select(channels=[rec.channels[0]], time=(540.0, 600.0))
+    table = damping_table([acc], names=[path.name], method="all", t_exit=14.26,
+                          band=(5.0, 7.0), with_mean=False)
+    _print_table("UniBw, t_exit 554.26 s, band 5-7 Hz", table)
+    _honest(table)
+    fitted = table[table["frequency_hz"].notna()]
+    assert len(fitted) >= 3
+    assert not (fitted["quality"] == "good").any()
