@@ -258,3 +258,21 @@ def test_prony_alone_is_unrated():
     t = np.arange(1000) / 100.0
     x = np.exp(-0.02 * 2 * np.pi * 5 * t) * np.cos(2 * np.pi * 5 * t)
     assert prony(x, fs=100.0, n_modes=1).quality == "unrated"
+
+
+def test_decay_figure_labels_only_channels_it_draws():
+    from oma.plot.damping import plot_passage_damping
+
+    res = passage_damping(passage(), t_entry=2.0, t_exit=6.0, uncertainty=False)
+    failed = passage_damping(passage().select(time=(0.0, 6.5)), t_entry=2.0, t_exit=6.0,
+                             on_error="record")
+    fig, axes = plot_passage_damping([res, failed])
+    assert axes.shape == (2, 2)
+    for j, est in enumerate(res.estimates):
+        ax = axes[0, j]
+        label = ax.get_ylabel().split(" (")[0]
+        assert label in est.channels and label not in res.excluded
+        assert all(t.get_text().split()[-1] in est.channels
+                   for t in ax.get_legend().get_texts() if t.get_text().startswith("measured"))
+    assert "no fit" in axes[1, 0].texts[0].get_text()
+    assert fig.canvas is not None

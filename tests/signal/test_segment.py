@@ -108,3 +108,38 @@ def test_sample_passages_envelope_segmentation():
         spec = segment_passage(rec, t_entry=p["t_entry"], speed=p["speed"], span=15.0,
                                train_length=91.0)
         assert spec.t_exit == pytest.approx(p["t_exit"], abs=1e-6)
+
+
+def _decay_record(fs=100.0, duration=10.0, t0=0.0):
+    t = np.arange(int(duration * fs)) / fs
+    x = np.where(t >= t0, np.exp(-0.1 * (t - t0)) * np.cos(2 * np.pi * 5 * (t - t0)), 0.0)
+    return Record(x[None], fs)
+
+
+def test_pure_free_decay_from_the_first_sample():
+    rec = _decay_record()
+    for kw in (dict(free_decay=True), dict(t_exit=0.0), dict(t_exit=0, t_entry=0)):
+        seg = segment_passage(rec, **kw)
+        assert seg.method == "free_decay"
+        assert seg.t_entry == seg.t_exit == seg.t_free == 0.0
+        assert seg.forced is None and seg.approach is None
+        assert seg.t_end == pytest.approx(rec.duration)
+    with pytest.raises(ValueError, match="omit t_entry"):
+        segment_passage(rec, free_decay=True, t_entry=1.0)
+
+
+def test_free_decay_of_an_impact_starts_at_the_blow():
+    rec = _decay_record(t0=0.5)
+    seg = segment_passage(rec, free_decay=True)
+    assert seg.t_free == pytest.approx(0.5, abs=0.011)
+
+
+def test_t_exit_alone_is_honoured():
+    rec = _decay_record(duration=20.0, t0=5.0)
+    seg = segment_passage(rec, t_exit=7.0)
+    assert seg.method == "t_exit" and seg.t_exit == 7.0 and seg.t_free == 7.0
+    noise = Record(np.random.default_rng(0).standard_normal((1, 2000)), 100.0)
+    with pytest.raises(ValueError, match="no passage found"):
+        segment_passage(noise)
+    seg = segment_passage(noise, t_exit=5.0, margin=0.5)
+    assert seg.t_entry == 0.0 and seg.t_free == 5.5 and seg.t_end == pytest.approx(20.0)
