@@ -8,13 +8,21 @@ under load, 0.2 s with one).  :func:`single_blas_thread` limits every loaded
 BLAS (numpy's and scipy's copies) to one thread for a block, through
 threadpoolctl, and restores the previous counts afterwards.
 
-The thread count of a BLAS library is a setting of the whole process.  So
-that several threads calling the identifiers at once never leave it changed,
-the limit is reference-counted under a lock: the first block to enter sets it
-(remembering the counts found), nested and concurrent blocks share it, and the
-last block to leave restores the counts found by the first.  While any block
-runs, other threads of the process also see one BLAS thread.  Set
-``OMA_BLAS_THREADS_UNTOUCHED=1`` to leave the thread pools alone.
+The thread count of a BLAS library is a setting of the whole process, and
+OpenBLAS does not reliably take a new count from a thread other than the main
+one (measured with OpenBLAS 0.3.30/0.3.31, pthreads: after the main thread has
+set a count, a count set from another thread is ignored, so a limit set there
+could not be undone either).  So that callers in several threads never leave
+the process changed:
+
+- only the main thread sets the limit; in other threads the block runs with
+  the thread counts as they are (it never changes them);
+- in the main thread the limit is reference-counted under a lock, so nested
+  blocks share it and the counts found by the outermost block are restored
+  when it ends (also after an exception).
+
+While the main thread's block runs, other threads also see one BLAS thread.
+Set ``OMA_BLAS_THREADS_UNTOUCHED=1`` to leave the thread pools alone.
 """
 
 from __future__ import annotations
@@ -30,7 +38,7 @@ _state = {"depth": 0, "limiter": None}
 
 
 def active_blocks() -> int:
-    """How many :func:`single_blas_thread` blocks are running now (all threads)."""
+    """How many :func:`single_blas_thread` blocks of the main thread are running now."""
     return _state["depth"]
 
 
@@ -56,10 +64,12 @@ def _leave() -> None:
 def single_blas_thread():
     """Run the block (or decorated function) with BLAS limited to one thread.
 
-    Safe to nest and to use from several threads at once: the previous thread
-    counts are restored when the last running block ends.
+    Safe to nest and to use from several threads at once: only the main
+    thread sets the limit, and the previous thread counts are restored when
+    its outermost block ends.
     """
-    if os.environ.get("OMA_BLAS_THREADS_UNTOUCHED"):
+    if (os.environ.get("OMA_BLAS_THREADS_UNTOUCHED")
+            or threading.current_thread() is not threading.main_thread()):
         yield
         return
     _enter()
