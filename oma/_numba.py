@@ -31,7 +31,7 @@ import sys
 import threading
 from pathlib import Path
 
-__all__ = ["njit", "HAVE_NUMBA", "JIT_FLAGS", "cache_dir"]
+__all__ = ["njit", "prange", "HAVE_NUMBA", "JIT_FLAGS", "cache_dir"]
 
 #: flags shared by every serial kernel
 JIT_FLAGS = {"cache": True, "fastmath": False, "error_model": "numpy", "nogil": True}
@@ -39,6 +39,17 @@ JIT_FLAGS = {"cache": True, "fastmath": False, "error_model": "numpy", "nogil": 
 #: numba is installed and not disabled by NUMBA_DISABLE_JIT=1
 HAVE_NUMBA = (os.environ.get("NUMBA_DISABLE_JIT", "0") != "1"
               and importlib.util.find_spec("numba") is not None)
+
+def prange(*args):
+    """:func:`numba.prange` in compiled kernels, :func:`range` otherwise.
+
+    Import it from here (``from oma._numba import njit, prange``) instead of
+    from numba, so that importing a kernel module does not import numba: when
+    the kernels are compiled, module globals bound to this function are
+    replaced by ``numba.prange``.
+    """
+    return range(*args)
+
 
 _lock = threading.RLock()
 _pending: list = []
@@ -163,6 +174,8 @@ def _materialise() -> None:
             for attr, value in list(d.items()):
                 if isinstance(value, _LazyKernel) and value._disp is not None:
                     d[attr] = value._disp
+                elif value is prange:
+                    d[attr] = numba.prange
         for k in todo:
             if k._sigs:
                 for sig in k._sigs:
