@@ -150,7 +150,10 @@ class ModalSet:
                             ("frequency_std", opt(self.frequency_std)[order]),
                             ("damping_std", opt(self.damping_std)[order]),
                             ("n_poles", opt(self.n_poles, np.int64, 0)[order]),
-                            ("modal_mass", mm), ("meta", MappingProxyType(dict(self.meta))),
+                            ("modal_mass", mm),
+                            ("meta", MappingProxyType(
+                                _per_mode_meta(self.meta, order, n)
+                                if np.any(order != np.arange(n)) else dict(self.meta))),
                             ("mpc", opt(self.mpc)[order]), ("mpd", opt(self.mpd)[order]),
                             ("quality", tuple(qual[i] for i in order))):
             object.__setattr__(self, name, value)
@@ -302,10 +305,15 @@ class ModalSet:
         return cls.from_dict(d)
 
 
+#: meta keys that hold one value per mode (cut and reordered with the modes)
+PER_MODE_META = ("mpc", "quality_reasons", "order_range", "jackknife_found",
+                 "frequency_std_jackknife", "damping_std_jackknife", "bell_lines")
+
+
 def _per_mode_meta(meta, idx, n):
     """``meta`` with its per-mode lists ('mpc', 'quality_reasons', ...) cut to ``idx``."""
     out = dict(meta)
-    for k in ("mpc", "quality_reasons"):
+    for k in PER_MODE_META:
         v = out.get(k)
         if isinstance(v, (list, tuple)) and len(v) == n:
             out[k] = [v[i] for i in np.atleast_1d(idx)]

@@ -280,6 +280,8 @@ def run_identification(record: Record, method: str = "ssi-cov", *, orders=range(
         fn = fdd if method == "fdd" else efdd
         modes = fn(rec, frequencies=frequencies, freq_range=freq_range, **method_options)
         modes = _fdd_quality(modes, method)
+        if modes.n_modes:
+            modes = _fdd_segments(rec, modes, fn, method_options)
     else:
         band = record_band(rec)
         modes, stab, q, extra = _state_space(rec, method, orders, freq_range, frequencies,
@@ -302,6 +304,7 @@ def run_identification(record: Record, method: str = "ssi-cov", *, orders=range(
     meta["settings"] = extra
     meta["excluded_channels"] = dict(cleaning["excluded_channels"])
     meta["spikes"] = {k: list(v) for k, v in cleaning["spikes"].items()}
+    meta["detrended"] = list(cleaning["detrended"])
     return modes.with_(meta=meta, positions=rec.positions, directions=rec.directions), stab
 
 
@@ -310,6 +313,49 @@ _FDD_NOTE = ("FDD damping comes from the half-power bandwidth of the first singu
              "use efdd or a state-space method for damping")
 _EFDD_NOTE = ("EFDD damping comes from the decay of one SDOF bell's correlation function; no "
               "spread over model orders or segments is available")
+
+
+def _fdd_segments(rec, modes, fn, method_options, k: int = 4):
+    """FDD / EFDD standard deviations from k non-overlapping segments (batch means).
+
+    Each segment is analysed at the modes' frequencies; the standard deviation
+    of the k estimates divided by sqrt(k) estimates that of the full record
+    (each segment has 1 / k of the data).  Kept as the std when every segment
+    finds the mode, else the mode becomes 'uncertain'.
+    """
+    n = rec.n_samples
+    edges = np.linspace(0, n, k + 1).astype(int)
+    f_seg = np.full((k, modes.n_modes), np.nan)
+    z_seg = np.full((k, modes.n_modes), np.nan)
+    opts = {key: v for key, v in method_options.items() if key not in ("nperseg", "noverlap")}
+    for j, (a, b) in enumerate(zip(edges[:-1], edges[1:])):
+        seg = rec.select(time=(a / rec.fs, b / rec.fs))
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                got = fn(seg, frequencies=list(modes.frequency_hz), **opts)
+        except ValueError:
+            continue
+        for m, fm in enumerate(modes.frequency_hz):
+            if got.n_modes == 0:
+                break
+            i = int(np.argmin(np.abs(got.frequency_hz - fm)))
+            if abs(got.frequency_hz[i] / fm - 1) < 0.05:
+                f_seg[j, m], z_seg[j, m] = got.frequency_hz[i], got.damping_ratio[i]
+    ok = np.all(np.isfinite(f_seg), axis=0)
+    fstd = np.where(ok, np.nanstd(f_seg, axis=0, ddof=1) / np.sqrt(k), np.nan)
+    zstd = np.where(ok, np.nanstd(z_seg, axis=0, ddof=1) / np.sqrt(k), np.nan)
+    quality = list(modes.quality)
+    meta = dict(modes.meta)
+    reasons = list(meta.get("quality_reasons", [""] * modes.n_modes))
+    for m in np.flatnonzero(~ok):
+        if quality[m] == "certain":
+            quality[m] = "uncertain"
+        reasons[m] = "; ".join(v for v in (reasons[m], "not found in every record quarter") if v)
+    meta["quality_reasons"] = reasons
+    meta["uncertainty"] = (f"standard deviation over {k} record segments / sqrt({k}) "
+                           "(batch means)")
+    return modes.with_(frequency_std=fstd, damping_std=zstd, quality=tuple(quality), meta=meta)
 
 
 def _fdd_quality(modes, method):

@@ -50,7 +50,8 @@ def _mac_pairs(shapes: np.ndarray) -> np.ndarray:
         return np.where(np.outer(n, n) > 0, num / np.outer(n, n), 0.0)
 
 
-def cluster_poles(poles: PoleSet, *, freq_tol: float = 0.01, min_mac: float = 0.9) -> np.ndarray:
+def cluster_poles(poles: PoleSet, *, freq_tol: float = 0.01, min_mac: float = 0.9,
+                  min_class: int = STABLE) -> np.ndarray:
     """Cluster labels (0, 1, ...) of the poles; -1 for poles not stable.
 
     Parameters
@@ -61,6 +62,9 @@ def cluster_poles(poles: PoleSet, *, freq_tol: float = 0.01, min_mac: float = 0.
         Largest relative frequency spread inside a cluster.
     min_mac : float
         Smallest MAC between any two poles of a cluster.
+    min_class : int
+        Poles of this stability class or above are clustered (default
+        ``STABLE``; ``STABLE_FREQUENCY`` adds the poles stable in frequency only).
 
     Returns
     -------
@@ -71,7 +75,8 @@ def cluster_poles(poles: PoleSet, *, freq_tol: float = 0.01, min_mac: float = 0.
 
     if "stability" not in poles.indicators:
         raise ValueError("poles have no 'stability' indicator; call stabilization(poles) first")
-    stable = np.flatnonzero(poles.indicators["stability"] == STABLE)
+    stable = np.flatnonzero((poles.indicators["stability"] >= min_class)
+                            & np.asarray(poles.indicators.get("admissible", True), dtype=bool))
     labels = np.full(len(poles), -1, dtype=np.int64)
     if stable.size == 0:
         return labels
@@ -175,7 +180,7 @@ def select_modes(poles: PoleSet, *, frequencies=None, freq_tol: float = 0.01,
                               f"{min_poles}"))
     else:
         chosen = _manual(np.atleast_1d(np.asarray(frequencies, dtype=float)), clusters, poles,
-                         search_tol, min_poles)
+                         search_tol, min_poles, freq_tol, min_mac)
     modes = [_summarise(c, poles, why) for c, why in chosen]
     if frequencies is None:       # an uncertain cluster with a complex shape is noise
         modes = [m for m in modes if not (m[9] == "suspect" and m[10].startswith("found by"))]
@@ -206,6 +211,14 @@ def select_modes(poles: PoleSet, *, frequencies=None, freq_tol: float = 0.01,
                     positions, directions, np.array(fstd), np.array(zstd), np.array(npol),
                     method=poles.method, meta=meta, mpc=np.array(mp), mpd=np.array(md),
                     quality=qual)
+
+
+def _one_per_order(idx, poles, med):
+    keep = []
+    for o in np.unique(poles.orders[idx]):
+        io = idx[poles.orders[idx] == o]
+        keep.append(io[np.argmin(np.abs(poles.frequency_hz[io] - med))])
+    return np.array(keep)
 
 
 def _merge(clusters, poles, freq_tol, min_mac):
@@ -240,11 +253,13 @@ def _merge(clusters, poles, freq_tol, min_mac):
     return clusters
 
 
-def _manual(freqs, clusters, poles, search_tol, min_poles):
+def _manual(freqs, clusters, poles, search_tol, min_poles, freq_tol=0.01, min_mac=0.9):
     """One cluster (or admissible pole) per requested frequency, each used at most once.
 
     Requests are served nearest first: a cluster taken by a closer request is
-    not offered again, so two requested frequencies never return the same pole.
+    not offered again, nor is a cluster of the same mode (median within
+    ``freq_tol`` and MAC above ``min_mac`` of a taken one), so two requested
+    frequencies never return the same pole or the same mode.
     """
     f = poles.frequency_hz
     for target in freqs:
@@ -259,15 +274,28 @@ def _manual(freqs, clusters, poles, search_tol, min_poles):
             if d <= search_tol:
                 pairs.append((d - 1e-4 * clusters[c].size, t, c))
     pairs.sort()
+    def rep_shape(c):
+        idx = clusters[c]
+        return poles.shapes[:, idx[np.argmax(poles.orders[idx])]]
+
+    def same_mode(a, b):
+        if abs(meds[a] - meds[b]) / max(meds[a], meds[b]) > freq_tol:
+            return False
+        sa, sb = rep_shape(a), rep_shape(b)
+        m = np.abs(np.vdot(sa, sb)) ** 2 / (np.vdot(sa, sa).real * np.vdot(sb, sb).real)
+        return m >= min_mac
+
     taken_req, taken_cl = {}, set()
     for _, t, c in pairs:
-        if t in taken_req or c in taken_cl:
+        if t in taken_req or c in taken_cl or any(same_mode(c, o) for o in taken_cl):
             continue
         taken_req[t] = c
         taken_cl.add(c)
     used = np.zeros(len(poles), dtype=bool)
+    taken_modes = []
     for c in taken_cl:
         used[clusters[c]] = True
+        taken_modes.append((rep_shape(c), meds[c]))
     chosen = []
     for t, target in enumerate(freqs):
         if t in taken_req:
@@ -277,6 +305,14 @@ def _manual(freqs, clusters, poles, search_tol, min_poles):
             continue
         cand = np.flatnonzero(poles.indicators["admissible"] & ~used
                               & (np.abs(f - target) / target <= search_tol))
+        # not a pole of a mode already returned (same frequency within freq_tol, MAC)
+        for shape_t, f_t in taken_modes:
+            if cand.size == 0:
+                break
+            sc = poles.shapes[:, cand]
+            m = np.abs(sc.conj().T @ shape_t) ** 2 / (
+                np.sum(np.abs(sc) ** 2, axis=0) * np.vdot(shape_t, shape_t).real)
+            cand = cand[~((np.abs(f[cand] - f_t) / f_t <= freq_tol) & (m >= min_mac))]
         if cand.size == 0:
             others = [float(freqs[k]) for k, c in taken_req.items()
                       if abs(meds[c] - target) / target <= search_tol]
@@ -298,6 +334,7 @@ def _manual(freqs, clusters, poles, search_tol, min_poles):
             keep.append(io[np.argmin(np.abs(f[io] - target))])
         near = np.array(keep)
         used[near] = True
+        taken_modes.append((poles.shapes[:, near[0]], float(np.median(f[near]))))
         chosen.append((near, "no stable cluster: nearest admissible pole(s)"))
     if not chosen:
         raise ValueError(f"no admissible pole within {100 * search_tol:g} % of any of "

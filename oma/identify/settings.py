@@ -3,7 +3,8 @@
 - :func:`clean_record`: channels that cannot carry a mode (dead, flat, clipped,
   from :meth:`Record.quality`) are left out, isolated spikes are detected by a
   robust MAD test and replaced by the straight line between their neighbours,
-  and a straight line (DC offset and linear drift) is removed from every channel.
+  and a linear drift is removed from the channels where it exceeds 5 % of
+  their rms over the record (the mean is removed by every identifier).
 - :func:`record_band`: the band that holds the record's vibration energy, and
   its lowest spectral peak, from the channel-normalised average PSD.
 - :func:`block_rows_for`: block rows from the lowest frequency of interest and
@@ -17,7 +18,7 @@ import numpy as np
 from ..core import Record
 from ._common import default_block_rows
 
-__all__ = ["clean_record", "record_band", "block_rows_for", "find_spikes"]
+__all__ = ["clean_record", "record_band", "block_rows_for", "find_spikes", "clipped_level"]
 
 #: robust z-score (|x - median| / (1.4826 MAD)) above which a sample is a spike candidate
 SPIKE_Z = 15.0
@@ -54,6 +55,26 @@ def find_spikes(x: np.ndarray, *, z: float = SPIKE_Z, max_run: int = SPIKE_MAX_R
     return np.concatenate(keep).astype(np.int64) if keep else np.zeros(0, dtype=np.int64)
 
 
+def clipped_level(x: np.ndarray, *, run: int = 5, fraction: float = 1e-3) -> str:
+    """A description when ``x`` sits at its own maximum or minimum for ``run`` or more
+    consecutive samples, or at least ``fraction`` of the samples (and ``run``) sit
+    exactly there (a sound signal reaches its extreme once); else ''."""
+    x = np.asarray(x, dtype=float)
+    if x.size < 2 * run:
+        return ""
+    for side, level in (("max", x.max()), ("min", x.min())):
+        at = x == level
+        k = int(at.sum())
+        if k < run:
+            continue
+        padded = np.concatenate(([0], at.astype(np.int8), [0]))
+        d = np.diff(padded)
+        longest = int((np.flatnonzero(d == -1) - np.flatnonzero(d == 1)).max())
+        if longest >= run or k >= fraction * x.size:
+            return f"clipped: {k} samples at the {side} {level:g}, longest flat run {longest}"
+    return ""
+
+
 def clean_record(record: Record, *, min_channels: int = 1) -> tuple[Record, dict]:
     """The record the identifiers should see, and what was changed.
 
@@ -68,13 +89,15 @@ def clean_record(record: Record, *, min_channels: int = 1) -> tuple[Record, dict
     -------
     (Record, dict)
         The cleaned record and ``{'excluded_channels': {name: reason},
-        'spikes': {name: [sample indices]}, 'detrended': True}``.
+        'spikes': {name: [sample indices]}, 'detrended': [names]}``.
 
     Notes
     -----
-    Flagged channels: dead (constant), clipped (a run at its extreme, see
-    :meth:`Record.quality`), and channels whose standard deviation is below
-    1e-6 of the median channel's (numerically dead).  Spikes: see
+    Flagged channels: those :meth:`Record.quality` flags dead, flat or
+    clipped, those whose standard deviation is below 1e-6 of the median
+    channel's (numerically dead), and those :func:`clipped_level` finds at
+    their own extreme for a run of samples.  Spikes flagged by
+    :meth:`Record.quality` (kind 'spike') are replaced as well.  Spikes: see
     :func:`find_spikes`; each is replaced by the line between the samples
     around it, so it adds no broadband energy to the correlations or spectra.
     """
@@ -86,9 +109,15 @@ def clean_record(record: Record, *, min_channels: int = 1) -> tuple[Record, dict
     std = data.std(axis=1)
     finite = np.isfinite(std)
     ref = np.median(std[finite & (std > 0)]) if np.any(finite & (std > 0)) else 0.0
-    for name, sd in zip(record.channels, std):
-        if name not in excluded and np.isfinite(sd) and ref > 0 and sd < 1e-6 * ref:
+    for r, (name, sd) in enumerate(zip(record.channels, std)):
+        if name in excluded or not np.isfinite(sd):
+            continue
+        if ref > 0 and sd < 1e-6 * ref:
             excluded[name] = f"dead: standard deviation {sd:.3g}, 1e-6 of the median channel's"
+            continue
+        why = clipped_level(data[r])
+        if why:
+            excluded[name] = why
     keep = [c for c in record.channels if c not in excluded]
     if len(keep) < min_channels:
         raise ValueError(f"only {len(keep)} sound channel(s) remain for a method that needs "
@@ -98,10 +127,17 @@ def clean_record(record: Record, *, min_channels: int = 1) -> tuple[Record, dict
     rec = record.select(keep) if excluded else record
     data = np.array(rec.data, dtype=float)
     spikes: dict[str, list[int]] = {}
+    detrended: list[str] = []
     if np.all(np.isfinite(data)):
         n = data.shape[1]
+        flagged = {}
+        for flag in record.quality():
+            if flag.kind == "spike" and getattr(flag, "samples", ()):
+                flagged.setdefault(flag.channel, set()).update(int(v) for v in flag.samples)
         for r, name in enumerate(rec.channels):
-            idx = find_spikes(data[r])
+            idx = np.union1d(find_spikes(data[r]),
+                             np.array(sorted(flagged.get(name, ())), dtype=np.int64))
+            idx = idx[(idx >= 0) & (idx < n)].astype(np.int64)
             if idx.size == 0:
                 continue
             spikes[name] = idx.tolist()
@@ -111,11 +147,16 @@ def clean_record(record: Record, *, min_channels: int = 1) -> tuple[Record, dict
         t = np.arange(n, dtype=float)
         tc = t - t.mean()
         slope = (data - data.mean(axis=1, keepdims=True)) @ tc / np.dot(tc, tc)
-        data = data - data.mean(axis=1, keepdims=True) - slope[:, None] * tc[None, :]
+        # a drift over the record of more than 5 % of the channel's rms is removed; smaller
+        # ones are left (the identifiers remove the mean), so a clean record is unchanged
+        drift = np.abs(slope) * n > 0.05 * data.std(axis=1)
+        if drift.any():
+            data[drift] -= slope[drift, None] * tc[None, :]
+            detrended = [rec.channels[r] for r in np.flatnonzero(drift)]
     rec = rec.with_data(data, step={"step": "identify: clean", "excluded": list(excluded),
                                     "spikes": {k: len(v) for k, v in spikes.items()},
-                                    "detrend": "linear"})
-    return rec, {"excluded_channels": excluded, "spikes": spikes, "detrended": True}
+                                    "detrended": detrended})
+    return rec, {"excluded_channels": excluded, "spikes": spikes, "detrended": detrended}
 
 
 def record_band(record: Record) -> dict:

@@ -69,8 +69,11 @@ def jackknife_modes(record: Record, modes: ModalSet, *, n_block_rows: int, ref_c
     orders : sequence of int, optional
         The orders evaluated (the median order of each mode is snapped to them).
     n_segments : int
-        k; fewer are used when a segment would hold less than 10 x the lags,
-        none (None returned) below 4.
+        k at most; fewer are used when a segment would hold less than 10 x
+        the lags; None is returned below 4.  Segments should be several
+        correlation times ``1 / (2 pi f zeta)`` of the slowest mode long
+        (neighbouring replicates are then nearly independent): with shorter
+        ones the jackknife underestimates the variance.
 
     Returns
     -------
