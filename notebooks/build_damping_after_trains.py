@@ -129,7 +129,7 @@ whole record is band-filtered (Chebyshev II, order 6, 40 dB, zero phase) and the
 decay of each band is fitted jointly over the six channels."""),
     ("code", """if have_samples:
     results = [passage_damping(seg, name=p["file"]) for p, rec, seg, _ in passages]
-    print(results[0].decays[1].provenance[-1])
+    print([st for st in results[0].decays[1].provenance if st["step"] == "chebyshev"][-1])
     table = damping_table(results, speeds=[p["speed"] for p, *_ in passages])
     spec = importlib.util.spec_from_file_location("make_samples", SAMPLES / "make_samples.py")
     ms = importlib.util.module_from_spec(spec)
@@ -150,6 +150,29 @@ loses a little signal at the start):"""),
     ("code", """if have_samples:
     auto = damping_table([env for *_, env in passages], with_mean=False)
     print(auto[["passage", "mode", "frequency_hz", "damping_ratio", "t_free"]].to_string(index=False))"""),
+    ("md", """## 3b. How much to trust each value
+
+Every fit carries a standard deviation (over fits from later start times and on single
+channels) and a quality flag `good` / `uncertain` / `bad` with its reasons: the relative
+residual of the fit, a damping ratio below 0.05 % (an electrical line, not a mode), the
+frequency against identified modes (`modes=`), and the decay start checked against the
+signal (an envelope that grows after the start, a drifting instantaneous frequency, a
+damping ratio that changes when the fit starts later).  `method="all"` fits every band
+with Prony, matrix pencil, ERA and the log decrement and flags a spread above 30 %."""),
+    ("code", """if have_samples:
+    p, rec, seg, _ = passages[0]
+    res = passage_damping(seg, name=p["file"], method="all")
+    print(res.to_dataframe()[["frequency_hz", "damping_ratio", "damping_std", "quality",
+                              "method", "method_spread"]].to_string(index=False,
+                              float_format=lambda v: f"{v:.4g}"))"""),
+    ("md", """The same passage with the exit stated 1.5 s too early (the train still on the
+span): the forced vibration in the "free decay" is seen, and the fits are not `good`."""),
+    ("code", """if have_samples:
+    early = passage_damping(rec, t_entry=seg.t_entry, t_exit=seg.t_exit - 1.5, name=p["file"])
+    df = early.to_dataframe()
+    for _, row in df.iterrows():
+        print(f"{row['frequency_hz']:7.3f} Hz  {100 * row['damping_ratio']:5.2f} %  "
+              f"{row['quality']:9s} {row['reasons'][:110]}")"""),
     ("md", """## 4. Amplitude dependence
 
 Windows of five periods slide along a single-mode decay; each gives the damping and
@@ -227,6 +250,14 @@ else:
     ax2.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(OUT / "lab_frame.png", dpi=90)"""),
+    ("md", """The same impacts with the defaults of `passage_damping` as a pure free decay
+(`free_decay=True`: from the blow, automatic bands, every method), with the flags:"""),
+    ("code", """if lab is not None:
+    f = REAL / "M0_001.mat"
+    res = passage_damping(oma.io.read(f, fs=500.0), free_decay=True, method="all", name=f.name)
+    print(res.to_dataframe()[["frequency_hz", "damping_ratio", "damping_std", "quality",
+                              "method", "residual"]].to_string(index=False,
+                              float_format=lambda v: f"{v:.4g}"))"""),
     ("code", """print(f"notebook ran in {time.perf_counter() - t_start:.1f} s")"""),
 ]
 
