@@ -12,7 +12,8 @@ For each campaign of ``sample_records/hidden/`` (or the named ones) runs
   the first and after the last added effect.
 
 ``--out DIR`` keeps each campaign's diagnosis JSON as ``DIR/CASE.json``.
-Target: the whole diagnosis of one campaign under 60 s on 2 cores.
+Target: the whole diagnosis of one campaign under 60 s on 2 cores.  On a shared machine
+the wall time grows with the load; the CPU column is the process time (all threads).
 """
 
 from __future__ import annotations
@@ -53,11 +54,12 @@ def _params(p: dict) -> str:
 def run_one(case: str, out: Path | None = None) -> tuple[dict, dict, float]:
     from oma.campaign import run_campaign
 
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         result = run_campaign(HIDDEN / case / "scenario.toml")
     total = time.perf_counter() - t
+    result.timings["cpu"] = time.process_time() - c
     j = result.to_json()
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
@@ -73,15 +75,16 @@ def main(argv):
     print(f"oma diagnosis benchmark on {platform.machine()}, {os.cpu_count()} cores, Python "
           f"{platform.python_version()}, load average {os.getloadavg()[0]:.1f}\n")
     rows = []
-    print("| case | identify | damping | baseline | calibration | steps | total (s) |")
-    print("|---|---|---|---|---|---|---|")
+    print("| case | identify | damping | baseline | calibration | steps | total (s) | CPU (s) |")
+    print("|---|---|---|---|---|---|---|---|")
     for case in cases:
         j, s, total = run_one(case, out)
         d = j.get("diagnosis_timings_s") or {}
         steps = " + ".join(f"{v:.1f}" for k, v in d.items() if k.startswith("step") and v)
         print(f"| {case} | {s.get('identify', 0):.1f} | {s.get('damping', 0):.1f} | "
               f"{s.get('baseline', 0) + (d.get('baseline') or 0):.1f} | "
-              f"{d.get('calibration') or 0:.1f} | {steps} | {total:.1f} |", flush=True)
+              f"{d.get('calibration') or 0:.1f} | {steps} | {total:.1f} | "
+              f"{s.get('cpu', 0):.1f} |", flush=True)
         rows.append((case, j, total))
     print("\n| case | verdict (expected) | added: fitted (true) | validation before -> after "
           "| s |")

@@ -248,6 +248,16 @@ def diagnose(baselines, measured, *, fit_passage=0, validation_passage=None,
     raw = {n: evaluate(setups[n].model, n) for n in used}
     timings["baseline"] = time.perf_counter() - t
     warnings, correlations = inverted_sensor_warnings(raw)
+    inverted = [w.split(":", 1)[0] for w in warnings]
+    if inverted:
+        # reported, never aligned away or sign-flipped: left out of the metrics so that the
+        # diagnosis judges the sensors that can be trusted
+        excl = tuple(dict.fromkeys([*evaluate.options.get("exclude_channels", ()), *inverted]))
+        evaluate.options["exclude_channels"] = excl
+        warnings.append(f"sensor(s) {', '.join(inverted)} left out of the diagnosis (probably "
+                        "inverted); check the mounting and the sign convention")
+        say(f"probably inverted: {', '.join(inverted)}; left out of the metrics")
+        raw = {n: evaluate(setups[n].model, n) for n in used}
     w = speed_spread_warning([setups[n].model.entry_speed for n in used])
     if w:
         warnings.append(w)

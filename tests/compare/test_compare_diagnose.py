@@ -13,7 +13,7 @@ import pytest  # noqa: E402
 
 from oma.compare import ErrorHistory, diagnose, error_history  # noqa: E402
 from oma.plot.diagnosis import plot_diagnosis, plot_error_history  # noqa: E402
-from oma.sim.effects import EFFECT_NAMES, with_effect  # noqa: E402
+from oma.sim.effects import EFFECT_NAMES, get_effect, with_effect  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _compare_scenario import baselines, measured  # noqa: E402
@@ -178,3 +178,44 @@ def test_vehicle_effects_are_skipped_for_constant_forces(base):
     assert [r.effect for r in d.ranking] == ["axle_load_scale"]
     assert d.verdict == "axle_load_scale"
     assert "constant moving forces" in d.to_dict()["skipped"]["vehicle_dynamics"]
+
+
+def test_two_hidden_effects_are_added_in_turn(base):
+    """Forward selection: both effects added, in one metric along the way, the first
+    entry's error_before is the calibrated baseline's, the history shows every step."""
+    truth = [with_effect(with_effect(m, "axle_load_scale", [1.2]), "traffic_stiffness",
+                         {"frequency_scale_1": 0.95, "frequency_scale_2": 0.95}
+                         if "frequency_scale_1" in get_effect("traffic_stiffness")
+                         .parameter_names else [0.95])
+             for m in base]
+    meas = measured(truth, seed=11)
+    d = diagnose(base, meas, candidates=["axle_load_scale", "traffic_stiffness", "damping"],
+                 calibrate=False)
+    assert set(d.added) == {"axle_load_scale", "traffic_stiffness"}, d.summary()
+    assert d.verdict == d.added[0]
+    j = json.loads(d.to_json())
+    added = j["added"]
+    assert [a["metric"] for a in added] == ["nmae", "nmae"]
+    assert added[0]["error_before"]["validation"] == pytest.approx(
+        d.baseline["2"].error("nmae", "response"), rel=1e-6)
+    assert added[1]["error_before"] == added[0]["error_after"]
+    assert added[-1]["error_after"]["validation"] <= 0.5 * added[0]["error_before"]["validation"]
+    assert d["axle_load_scale"].parameters["scale"] == pytest.approx(1.2, rel=0.03)
+    assert d.history.labels == ("baseline", "+ " + d.added[0], "+ " + d.added[1])
+
+
+def test_an_inverted_sensor_is_warned_and_left_out(base):
+    meas = measured(base, seed=12)
+    flipped = [m.with_data(np.where(np.arange(m.n_channels)[:, None] == 4, -m.data, m.data))
+               for m in meas]
+    d = diagnose(base, flipped, candidates=["axle_load_scale", "damping"])
+    assert any(w.startswith("B2:") and "inverted" in w for w in d.warnings), d.warnings
+    assert d.correlations["B2"]["1"] < -0.9
+    assert d.verdict == "none", d.summary()
+    assert "B2" in d.baseline["2"].excluded
+
+
+def test_one_passage_or_the_same_passage_is_refused(base):
+    meas = measured(base, seed=13)
+    with pytest.raises(ValueError, match="both '2'"):
+        diagnose(base, meas, fit_passage=[0, 1], validation_passage=1)
