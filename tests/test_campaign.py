@@ -167,3 +167,26 @@ def test_cli_demo_writes_the_report(tmp_path, capsys, monkeypatch):
     assert (out / "report.md").is_file()
     d = json.loads((out / "diagnosis.json").read_text())
     assert d["verdict"] == "none"
+
+
+def _tiny_scenario(tmp_path, header_unit: str, scenario_unit: str):
+    t = np.arange(0, 12.0, 1 / 128.0)
+    rows = "\n".join(f"{x:.6f},{0.001 * np.sin(2 * np.pi * 5 * x):.6e}" for x in t)
+    (tmp_path / "p1.csv").write_text(f"time,A1 [{header_unit}]\n{rows}\n")
+    (tmp_path / "s.toml").write_text(
+        '[bridge]\nspan = 15.0\n[bridge.beam]\nEI = 8.2e9\nm = 12000.0\nzeta = 0.015\n'
+        f'[[sensors]]\nname = "A1"\nx = 7.5\nunits = "{scenario_unit}"\n'
+        '[[passages]]\nfile = "p1.csv"\nspeed = 30.0\nt_entry = 1.0\ntrain = "t"\n'
+        '[trains.t]\n[[trains.t.vehicles]]\nmodel = "moving_force"\n'
+        'axle_positions = [0.0, -2.5]\naxle_loads = [100e3, 100e3]\n')
+    from oma.scenario import load_scenario
+
+    return load_scenario(tmp_path / "s.toml")
+
+
+def test_a_unit_that_contradicts_the_file_is_an_error_naming_both(tmp_path):
+    sc = _tiny_scenario(tmp_path, "g", "m/s^2")
+    with pytest.raises(ValueError, match=r"A1: the scenario says units = 'm/s\^2' but .*p1.csv "
+                                         r"states 'g'"):
+        campaign.check_units(sc)
+    campaign.check_units(_tiny_scenario(tmp_path, "m/s^2", "m/s^2"))   # agreeing: no error
