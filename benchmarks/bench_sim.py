@@ -9,6 +9,12 @@ Cases (issue 5):
 2. a moving-force sweep of the ten HSLM-A trains x 300 speeds (100-400 km/h) on a
    20-mode bridge; target < 5 s on 2 cores.
 
+A second table times the load spread of the track (``[track]`` of a scenario): the same
+passages with point loads, the EN 1991-2 spread over three sleepers, the spread through
+ballast (15 points) and a rail on elastic pads (``slab``), each against point loads (target:
+at most 2x; the spread is folded into the shape tables once, the time stepping does not
+change), and the build of a girder continuous over three spans (modes by Ritz).
+
 The twins (tests/reference/sim_newmark.py) assemble and solve the full dense
 system every step (coupled) or evaluate the shapes at every axle every step
 (moving forces); they run on a part of each case and the time is scaled to the
@@ -27,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from oma.sim import BridgeModel, PassageModel, simulate, sweep
+from oma.sim import BridgeModel, PassageModel, load_spread, simulate, sweep
 from oma.sim.trains import catalogue
 from oma.sim.vehicles import PitchPlaneCar, Train
 
@@ -135,22 +141,82 @@ def case_sweep(quick: bool):
                 target="< 5 s on 2 cores", ok=t_kernel < 5.0, agree=f"{err:.1e}", ok_note="")
 
 
+SPREADS = {"point loads": None,
+           "EN 1991-2 sleepers (3 points)": load_spread("ballasted", 0.6),
+           "sleepers + 0.35 m ballast (15 points)": load_spread("ballasted", 0.6,
+                                                                ballast_depth=0.35),
+           "slab, rail on pads (15 points)": load_spread("slab", 0.6),
+           "slab sampled every 0.05 m (179 points)": load_spread("slab", 0.6, dx=0.05)}
+
+
+def case_spread(quick: bool):
+    """Seconds per passage with each load spread, three kinds of run."""
+    n = 2 if quick else 5
+    b20 = BridgeModel.from_beam(20.0, 5e9, 1e4, 0.02, max_frequency=60.0)
+    mf = PassageModel(b20, catalogue("alfa_pendular"), 55.0, t_entry=0.5)
+    b30 = bridge_30_modes()
+    cars = tuple(PitchPlaneCar(centre=-(10.85 + 25.9 * i), **CAR) for i in range(4))
+    full = PassageModel(b30, Train("4 cars", cars), 50.0, t_entry=1.0, track_y=-2.0,
+                        vehicle_model="full")
+    speeds = np.linspace(100.0, 400.0, 60 if quick else 150) / 3.6
+    rows = []
+    for name, spread in SPREADS.items():
+        t_mf = best(lambda: simulate(mf.replace(load_spread=spread), fs=500.0, duration=4.0,
+                                     sensors=[("mid", 10.0, 0.0)]), n=n)
+        t_full = best(lambda: simulate(full.replace(load_spread=spread), fs=500.0, duration=6.0,
+                                       sensors=[("mid", 15.0, -2.0)], dt=1e-3,
+                                       store_states=False), n=n)
+        t_sw = best(lambda: sweep(b20, catalogue("hslm_a1"), speeds, load_spread=spread), n=n)
+        rows.append((name, t_mf, t_full, t_sw))
+    return rows
+
+
+def case_continuous(quick: bool):
+    spans = (15.0, 18.0, 15.0)
+    t = best(lambda: BridgeModel.from_beam(48.0, 1e10, 1e4, 0.02, spans=spans, continuous=True),
+             n=2 if quick else 5)
+    b = BridgeModel.from_beam(48.0, 1e10, 1e4, 0.02, spans=spans, continuous=True)
+    m = PassageModel(b, catalogue("alfa_pendular"), 55.0, t_entry=0.5,
+                     load_spread=load_spread("ballasted"))
+    t_sim = best(lambda: simulate(m, fs=500.0, duration=5.0, sensors=[("m2", 24.0, 0.0)]),
+                 n=2 if quick else 5)
+    return b, t, t_sim
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="shorter twin runs")
+    ap.add_argument("--spread-only", action="store_true",
+                    help="only the load-spread and continuous-girder tables")
     args = ap.parse_args(argv)
-    rows = [case_coupled(args.quick), case_sweep(args.quick)]
+    rows = [] if args.spread_only else [case_coupled(args.quick), case_sweep(args.quick)]
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"oma.sim benchmark on {platform.processor() or platform.machine()}, "
           f"{os.cpu_count()} cores, Python {platform.python_version()}, load average {load:.1f} "
           "(times grow with other work on the machine)")
     print()
-    print("| case | oma (numba) | plain-numpy twin | speed-up | target | met | twin agreement |")
-    print("|---|---|---|---|---|---|---|")
+    if rows:
+        print("| case | oma (numba) | plain-numpy twin | speed-up | target | met | twin agreement |")
+        print("|---|---|---|---|---|---|---|")
     for r in rows:
         print(f"| {r['case']} | {r['kernel'] * 1e3:.0f} ms ({r['kernel_note']}) | "
               f"{r['twin']:.1f} s ({r['twin_note']}) | {r['twin'] / r['kernel']:.0f}x | "
               f"{r['target']} | {'yes' if r['ok'] else 'NO'}{r['ok_note']} | {r['agree']} |")
+    spread = case_spread(args.quick)
+    _, m0, f0, s0 = spread[0]
+    print()
+    print("| load spread | moving forces, 4 s at 500 Hz | 4 pitch-plane cars, 6 s, dt 1 ms | "
+          "sweep HSLM-A1 x speeds | worst ratio to point loads (target <= 2x) |")
+    print("|---|---|---|---|---|")
+    for name, m, f, sw in spread:
+        worst = max(m / m0, f / f0, sw / s0)
+        print(f"| {name} | {m * 1e3:.0f} ms ({m / m0:.2f}x) | {f * 1e3:.0f} ms ({f / f0:.2f}x) | "
+              f"{sw * 1e3:.0f} ms ({sw / s0:.2f}x) | {worst:.2f}x {'yes' if worst <= 2 else 'NO'} |")
+    b, t_build, t_sim = case_continuous(args.quick)
+    print()
+    print(f"continuous girder 15 + 18 + 15 m: {b.n_modes} modes ({b.n_terms} sine terms) built in "
+          f"{t_build * 1e3:.0f} ms; one Alfa Pendular passage with the EN 1991-2 spread, 5 s at "
+          f"500 Hz: {t_sim * 1e3:.0f} ms")
 
 
 if __name__ == "__main__":

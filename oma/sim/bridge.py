@@ -65,7 +65,8 @@ def continuous_beam_modes(spans, n_modes: int, *, n_ritz: int | None = None, tol
     simply supported girder of length L) with the intermediate supports as
     constraints ``w(x_s) = 0`` (the null space of the constraint matrix), which
     converges from above as ``n_ritz^-3``: with the default ``n_ritz`` the
-    frequencies are within 1e-5 of the exact transcendental solution.
+    frequencies are within 1e-5 of the exact transcendental solution (two equal
+    spans, 100 terms: 2e-6 on the second mode, 5e-6 on the fourth).
 
     Parameters
     ----------
@@ -74,7 +75,7 @@ def continuous_beam_modes(spans, n_modes: int, *, n_ritz: int | None = None, tol
     n_modes : int
         Number of modes (the lowest).
     n_ritz : int, optional
-        Sine terms of the Ritz basis (default ``max(300, 12 n_modes)``).
+        Sine terms of the Ritz basis (default ``max(100, 8 n_modes + 20)``).
     tol : float, optional
         The returned series is cut where every mode's remaining coefficients sum to
         less than ``tol`` times its maximum (a bound on the error of the shape; the
@@ -100,7 +101,7 @@ def continuous_beam_modes(spans, n_modes: int, *, n_ritz: int | None = None, tol
         raise ValueError(f"n_modes={n_modes!r} must be 1..{MAX_MODES}")
     L = float(sum(spans))
     xs = np.cumsum(spans)[:-1]
-    K = int(n_ritz) if n_ritz is not None else int(min(2000, max(300, 12 * n)))
+    K = int(n_ritz) if n_ritz is not None else int(min(1500, max(100, 8 * n + 20)))
     if K < n + xs.size:
         raise ValueError(f"n_ritz={n_ritz!r} must exceed n_modes + the intermediate supports")
     k = np.arange(1, K + 1)
@@ -111,8 +112,11 @@ def continuous_beam_modes(spans, n_modes: int, *, n_ritz: int | None = None, tol
         C = np.sin(np.multiply.outer(xs, k * np.pi / L))
         Vt = np.linalg.svd(C, full_matrices=True)[2]
         N = Vt[xs.size:].T
-        w, B = np.linalg.eigh((N.T * d) @ N)
-        lam, A = w[:n], (N @ B[:, :n]).T
+        from scipy.linalg import eigh
+
+        H = np.einsum("ki,k,kj->ij", N, d, N, optimize=True)
+        w, B = eigh(H, subset_by_index=[0, n - 1], driver="evr")
+        lam, A = w, (N @ B).T
     # cut the series where the tail is negligible for every mode
     absA = np.abs(A)
     tail = np.cumsum(absA[:, ::-1], axis=1)[:, ::-1]  # tail[:, i] = sum_{k >= i} |a_k|
@@ -122,7 +126,10 @@ def continuous_beam_modes(spans, n_modes: int, *, n_ritz: int | None = None, tol
     # unit max, largest value positive
     x = np.linspace(0.0, L, 8 * _GRID + 1)
     phi = _mm(np.sin(np.multiply.outer(x, np.arange(1, A.shape[1] + 1) * np.pi / L)), A.T)
-    i = np.argmax(np.abs(phi), axis=0)
+    # the largest value positive; a tie (antisymmetric modes of a symmetric girder) goes to
+    # the smallest x
+    mag = np.abs(phi)
+    i = np.argmax(mag >= (1 - 1e-6) * mag.max(axis=0), axis=0)
     top = phi[i, np.arange(n)]
     return lam, A / top[:, None]
 
@@ -357,6 +364,51 @@ class BridgeModel:
             part = _mm(basis, self.coefficients[modes].T)
             part[(u < 0) | (u > Ls)] = 0.0
             out[:, modes] = part
+        return out
+
+    def along_spread(self, x, offsets, weights, derivative: int = 0) -> np.ndarray:
+        """``sum_i w_i along(x + o_i)``: the x-part seen by a load spread over points ``x + o_i``,
+        shape (n_points, n_modes).
+
+        Exact and cheap whatever the number of points: with
+        ``sin k(x+o) = sin kx cos ko + cos kx sin ko`` the sum over the points that lie on
+        a span is ``sin kx C_k + cos kx S_k``, where ``C_k, S_k`` are sums of
+        ``w_i cos k o_i``, ``w_i sin k o_i`` over that (contiguous) range of the sorted
+        offsets, read from prefix sums; points off the span carry nothing.
+        """
+        x = np.atleast_1d(np.asarray(x, dtype=float))
+        off = np.atleast_1d(np.asarray(offsets, dtype=float))
+        w = np.atleast_1d(np.asarray(weights, dtype=float))
+        if derivative not in (0, 1, 2):
+            raise ValueError(f"derivative={derivative!r} must be 0, 1 or 2")
+        if off.size <= 1:
+            return w.sum() * self.along(x + (off[0] if off.size else 0.0), derivative)
+        order = np.argsort(off, kind="stable")
+        off, w = off[order], w[order]
+        out = np.zeros((x.size, self.n_modes))
+        for _, x0, Ls, modes in self._groups():
+            u = x - x0
+            # the offsets with 0 <= u + o <= Ls: a contiguous range i0 .. i1 - 1
+            i0 = np.searchsorted(off, -u, side="left")
+            i1 = np.searchsorted(off, Ls - u, side="right")
+            on = np.flatnonzero(i1 > i0)
+            if not on.size:
+                continue
+            k = np.arange(1, self.n_terms + 1) * np.pi / Ls
+            ko = np.multiply.outer(off, k)
+            Cp = np.vstack([np.zeros(k.size), np.cumsum(w[:, None] * np.cos(ko), axis=0)])
+            Sp = np.vstack([np.zeros(k.size), np.cumsum(w[:, None] * np.sin(ko), axis=0)])
+            C = Cp[i1[on]] - Cp[i0[on]]
+            S = Sp[i1[on]] - Sp[i0[on]]
+            arg = np.multiply.outer(u[on], k)
+            sn, cs = np.sin(arg), np.cos(arg)
+            if derivative == 0:
+                basis = sn * C + cs * S
+            elif derivative == 1:
+                basis = k * (cs * C - sn * S)
+            else:
+                basis = -(k ** 2) * (sn * C + cs * S)
+            out[np.ix_(on, modes)] = _mm(basis, self.coefficients[modes].T)
         return out
 
     def across(self, y) -> np.ndarray:

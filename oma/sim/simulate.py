@@ -165,49 +165,24 @@ def _spread(load_spread):
     return o, w
 
 
-#: above this many spread points the shape table is built by shifting one point-load table
-_EXACT_SPREAD_POINTS = 16
-
-
 def shape_table(bridge: BridgeModel, track_y: float, load_spread=None):
     """Wheel shape tables ``(tab, tab1, tab2, x0, dx)`` on a uniform x grid.
 
     ``tab[:, j]`` is mode j's shape seen by a wheel at x on the track ``y = track_y``,
     averaged over the load-spread points (zero off the span); ``tab1``, ``tab2``
     are its first and second x-derivatives.  The spread costs nothing in the time
-    stepping: it is folded into these tables once.  With more than 16 spread points
-    (a rail on an elastic foundation) the point-load table is computed once on a
-    wider grid and shifted (linear interpolation between grid points, as the kernels
-    read the table).
+    stepping: it is folded into these tables once
+    (:meth:`BridgeModel.along_spread`, exact).
     """
     off, w = _spread(load_spread)
     L = bridge.span
     lo, hi = -max(0.0, off.max()), L - min(0.0, off.min())
     n_x = max(4001, 64 * bridge.n_terms + 1)
     x = np.linspace(lo, hi, n_x)
-    h = float(x[1] - x[0])
     across = bridge.across(track_y)[0]
-    tabs = []
-    if off.size <= _EXACT_SPREAD_POINTS:
-        for d in range(3):
-            t = np.zeros((n_x, bridge.n_modes))
-            for o, wk in zip(off, w):
-                t += wk * bridge.along(x + o, derivative=d)
-            tabs.append(np.ascontiguousarray(t * across))
-    else:
-        m = int(math.ceil(np.max(np.abs(off)) / h)) + 2
-        xe = lo + h * np.arange(-m, n_x + m)
-        u = off / h
-        i0 = np.floor(u).astype(np.int64)
-        fr = u - i0
-        for d in range(3):
-            base = bridge.along(xe, derivative=d)
-            t = np.zeros((n_x, bridge.n_modes))
-            for ik, fk, wk in zip(i0, fr, w):
-                a = m + ik
-                t += (wk * (1.0 - fk)) * base[a:a + n_x] + (wk * fk) * base[a + 1:a + 1 + n_x]
-            tabs.append(np.ascontiguousarray(t * across))
-    return tabs[0], tabs[1], tabs[2], float(lo), h
+    tabs = [np.ascontiguousarray(bridge.along_spread(x, off, w, derivative=d) * across)
+            for d in range(3)]
+    return tabs[0], tabs[1], tabs[2], float(lo), float(x[1] - x[0])
 
 
 def time_step(bridge: BridgeModel, fs: float, *, vehicle_hz: float = 0.0, dt=None,

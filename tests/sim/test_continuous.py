@@ -108,7 +108,9 @@ def test_identified_shapes_are_interpolated_along_the_whole_girder():
     assert b.continuous
     assert_allclose(b.frequency_hz, beam.frequency_hz)
     xq = np.linspace(0, 48, 241)
-    assert_allclose(b.shape(xq), beam.shape(xq), atol=2e-2)
+    # (an antisymmetric mode's two equal peaks leave its sign to the fit)
+    sign = np.sign(np.sum(b.shape(xq) * beam.shape(xq), axis=0))
+    assert_allclose(b.shape(xq) * sign, beam.shape(xq), atol=2e-2)
     assert_allclose(b.modal_mass, beam.modal_mass, rtol=2e-2)
     # the same sensors as a chain of simply supported spans cannot hold the girder's modes
     with pytest.warns(UserWarning, match="continuous"):

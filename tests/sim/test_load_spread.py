@@ -86,22 +86,24 @@ def test_spread_filters_the_moving_load_acceleration():
     assert np.std(a_spread) < np.std(a_point)
 
 
-def test_shifted_table_agrees_with_the_exact_sum(monkeypatch):
-    b = BridgeModel.from_beam(L, EI, M, 0.02, n_modes=6)
-    slab = load_spread("slab", 0.6, dx=0.1)
-    assert slab.n_points > simulate_module._EXACT_SPREAD_POINTS
-    fast = simulate_module.shape_table(b, 0.0, slab)
-    monkeypatch.setattr(simulate_module, "_EXACT_SPREAD_POINTS", 10 ** 6)
-    exact = simulate_module.shape_table(b, 0.0, slab)
-    # the shapes themselves: within the linear interpolation the kernels use anyway
-    assert np.abs(fast[0] - exact[0]).max() < 1e-4 * np.abs(exact[0]).max()
-    # the slopes and curvatures jump at the supports (zero off the span): equal but there
-    for d in (1, 2):
-        rms = np.sqrt(np.mean((fast[d] - exact[d]) ** 2, axis=0))
-        assert np.all(rms < 1e-2 * np.sqrt(np.mean(exact[d] ** 2, axis=0)))
-    assert fast[3:] == exact[3:]
-    # the default slab spread samples the rail supports: few points, the exact sum
-    assert load_spread("slab", 0.6).n_points <= 16
+@pytest.mark.parametrize("bridge", [
+    BridgeModel.from_beam(L, EI, M, 0.02, n_modes=6),
+    BridgeModel.from_beam(L, EI, M, 0.02, spans=(8.0, 12.0), n_modes=6),
+    BridgeModel.from_beam(L, EI, M, 0.02, spans=(8.0, 12.0), continuous=True, n_modes=4),
+], ids=["one span", "two simply supported spans", "continuous girder"])
+def test_spread_table_is_the_sum_over_the_points(bridge):
+    """The modulated sine series equals the plain sum of the shapes at every spread point."""
+    # (a grid that puts no spread point exactly on a support, where the slope jumps)
+    x = np.linspace(-5.0123, L + 5.0071, 1601)
+    for spread in (load_spread("sleepers", 0.6), load_spread("slab", 0.6, dx=0.05),
+                   load_spread("sleepers", 0.6, ballast_depth=0.35)):
+        off, w = spread
+        for d in range(3):
+            plain = sum(wk * bridge.along(x + o, derivative=d) for o, wk in zip(off, w))
+            fast = bridge.along_spread(x, off, w, derivative=d)
+            assert np.abs(fast - plain).max() <= 1e-9 * np.abs(plain).max()
+    tab = simulate_module.shape_table(bridge, 0.0, load_spread("sleepers", 0.6))
+    assert tab[3] == pytest.approx(-0.6)
 
 
 def test_passage_model_carries_the_spread_and_says_it():
