@@ -51,32 +51,51 @@ def identify(record: Record, method: str = "ssi-cov", *, orders=range(2, 121, 2)
              freq_range=None, frequencies=None, n_block_rows: int | None = None,
              ref_channels=None, stabilization_options=None, selection_options=None,
              progress=None, decimation="auto", **method_options) -> ModalSet:
-    """Identify the physical modes of an ambient record in one call.
+    """Identify the physical modes of a record in one call.
 
-    For 'ssi-cov' (default), 'ssi-data' and 'era': poles over ``orders``,
-    :func:`stabilization` (df 1 %, dzeta 5 %, MAC 0.98), then
-    :func:`select_modes` (clusters of stable poles present at a quarter of the
-    orders or more).  For 'fdd' and 'efdd': peak picking on the first singular
-    value.
+    For 'ssi-cov' (default), 'ssi-data', 'era' and 'okid-era': poles over
+    ``orders``, :func:`stabilization` (df 1 %, dzeta 5 %, MAC 0.98, damping
+    between 0.05 % and 20 %), then :func:`select_modes` (clusters of stable
+    poles present at a quarter of the orders or more: quality 'certain';
+    present at fewer, but consistently: 'uncertain').  For 'fdd' and 'efdd':
+    peak picking on the first singular value.
+
+    The settings come from the record, so that the result does not hang on
+    them: channels that are dead, flat or clipped are left out and isolated
+    spikes replaced (a warning names them, with the sample index; see
+    :func:`oma.identify.settings.clean_record`), a linear drift is removed;
+    the block rows span two periods of the lowest frequency of interest
+    (``freq_range[0]``, or 0.8 x the record's lowest spectral peak); orders
+    beyond what the data allow are cut to the feasible range with a warning
+    (``meta['orders_used']``, ``meta['orders_note']``).
+
+    Uncertainty: ``frequency_std`` and ``damping_std`` combine a
+    delete-one-segment jackknife over 8 segments of the record
+    (:mod:`oma.identify.uncertainty`) with the spread of the mode's poles
+    over the model orders; FDD / EFDD use the spread over 4 record quarters
+    divided by 2.  ``quality`` is 'certain', 'uncertain' (few orders, found
+    in fewer than 75 % of the jackknife segments, or a frequency std above
+    1 %) or 'suspect' (complex shape, MPC < 0.5; FDD's half-power damping,
+    see ``meta['damping_note']``); ``meta['quality_reasons']`` says why.
 
     Parameters
     ----------
     record : Record
-        Ambient acceleration record (channels x samples).
-    method : {'ssi-cov', 'ssi-data', 'era', 'fdd', 'efdd'}
+        Ambient acceleration record (channels x samples); for 'okid-era' the
+        input channel(s) and the outputs.
+    method : {'ssi-cov', 'ssi-data', 'era', 'fdd', 'efdd', 'okid-era'}
     orders : int or sequence of int
         Model orders of the state-space methods; default 2, 4, ..., 120.
     freq_range : (float, float), optional
         Band of interest, Hz: poles / peaks outside are dropped.  A band with
         no energy raises ValueError.
     frequencies : sequence of float, optional
-        Manual override: one mode near each of these frequencies, Hz.
+        Manual override: one mode near each of these frequencies, Hz (each
+        pole and mode used once at most).
     n_block_rows, ref_channels
-        State-space method options (see :func:`ssi_cov`).  With a
-        ``freq_range`` the default block rows are raised so that the 2i - 1
-        correlation lags span a period of its lower edge,
-        ``i >= fs / (2 * freq_range[0])`` (at most 4 x the method's default;
-        fs after decimation).
+        State-space method options (see :func:`ssi_cov`); default block rows
+        from the lowest frequency of interest (see above), raised when the
+        orders need more.
     stabilization_options, selection_options : dict, optional
         Passed to :func:`stabilization` / :func:`select_modes`.
     progress : callable(done, total), optional
@@ -84,19 +103,25 @@ def identify(record: Record, method: str = "ssi-cov", *, orders=range(2, 121, 2)
     decimation : 'auto' or int
         State-space methods only: decimate the record by this factor first
         (anti-alias filter, zero phase; :func:`oma.signal.decimate`).  'auto'
-        (default) decimates by ``q = floor(fs / (2.5 * freq_range[1]))`` when a
-        ``freq_range`` is given and q >= 2, so that the new Nyquist frequency
-        is at least 1.25 times the band's upper edge: the model orders and the
-        block rows then go to the band of interest instead of the empty band
-        above it (a 40 Hz record studied up to 8 Hz: q = 2).  1 never
-        decimates.
+        (default) decimates by ``q = floor(fs / (2.5 f_top))`` when q >= 2,
+        with ``f_top`` the band's upper edge when a ``freq_range`` is given,
+        else the frequency below which the record holds 99.9 % of its power
+        above the noise floor (:func:`oma.identify.settings.record_band`):
+        the model orders and block rows then go to the band that vibrates
+        (a 200 Hz record with nothing above 40 Hz: q = 2).  1 never decimates.
     **method_options
-        Other options of the method (e.g. ``nperseg`` for FDD).
+        Other options of the method (e.g. ``nperseg`` for FDD; ``inputs``
+        (channel names of the measured input) and ``n_observer`` for
+        'okid-era').
 
     Returns
     -------
     ModalSet
-        Sorted by frequency; ``meta['method_options']`` records the call.
+        Sorted by frequency, with ``frequency_std``, ``damping_std``,
+        ``n_poles``, ``mpc``, ``mpd``, ``quality``; ``meta['method_options']``
+        records the call, ``meta['settings']`` the settings chosen (block rows
+        and why, decimation and why, the record's band),
+        ``meta['excluded_channels']``, ``meta['spikes']``, ``meta['detrended']``.
 
     Raises
     ------
@@ -201,6 +226,11 @@ def _with_uncertainty(rec, modes, n_block_rows, ref_channels, orders_used):
 
     jk = jackknife_modes(rec, modes, n_block_rows=n_block_rows, ref_channels=ref_channels,
                          orders=orders_used)
+    return _quality_from_jackknife(modes, jk, "SSI-cov replicates at each mode's median order")
+
+
+def _quality_from_jackknife(modes, jk, replicates: str):
+    """Combine the jackknife std with the spread over orders; classes from both."""
     f_ord = np.nan_to_num(modes.frequency_std)
     z_ord = np.nan_to_num(modes.damping_std)
     quality = list(modes.quality)
@@ -218,8 +248,8 @@ def _with_uncertainty(rec, modes, n_block_rows, ref_channels, orders_used):
         zstd = np.where(np.isfinite(zj), np.sqrt(np.nan_to_num(zj) ** 2 + z_ord ** 2),
                         modes.damping_std)
         meta["uncertainty"] = (f"delete-one-segment jackknife over {jk['n_segments']} segments "
-                               "(SSI-cov replicates at each mode's median order) and the "
-                               "spread over model orders, in quadrature")
+                               f"({replicates}) and the spread over model orders, in "
+                               "quadrature")
         meta["jackknife_found"] = [float(v) for v in found]
         meta["frequency_std_jackknife"] = [None if not np.isfinite(v) else float(v) for v in fj]
         meta["damping_std_jackknife"] = [None if not np.isfinite(v) else float(v) for v in zj]
@@ -264,6 +294,9 @@ def run_identification(record: Record, method: str = "ssi-cov", *, orders=range(
     if method == "okid-era":
         from .okid import run_okid
 
+        if ref_channels is not None:
+            raise ValueError("okid-era takes no ref_channels: the references are the input "
+                             "channels (inputs=[...])")
         return run_okid(record, orders=orders, freq_range=freq_range, frequencies=frequencies,
                         n_block_rows=n_block_rows, stabilization_options=stabilization_options,
                         selection_options=selection_options, progress=progress,
