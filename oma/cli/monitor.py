@@ -58,8 +58,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     g.add_argument("--train-until", metavar="TIME", default=None,
                    help="records starting up to this ISO time define the normal state")
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
-                   help="address of a running Dask scheduler, e.g. tcp://host:8786 "
-                        "(default: a local cluster of --workers processes)")
+                   help="address of a running Dask scheduler, e.g. tcp://host:8786 (its "
+                        "workers must see the record files), or 'inprocess' for worker "
+                        "threads in this process (default: a local cluster of --workers "
+                        "processes)")
     p.add_argument("--workers", type=int, metavar="N", default=default_workers(),
                    help="local worker processes (one per core)")
     p.add_argument("--method", default="ssi-cov", choices=list(METHODS),

@@ -131,8 +131,13 @@ def identify_record(path, method: str = "ssi-cov", identify_options=None,
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             rec = read(path, **(read_options or {}))
-        notes += sorted({str(w.message).split("\n")[0] for w in caught
-                         if "Quality" in type(w.message).__name__})
+        for w in caught:
+            if "Quality" in type(w.message).__name__:
+                text = str(w.message).split("\n")[0]
+                text = text[len(name) + 2:] if text.startswith(name + ": ") else text
+                text = text[len(path) + 2:] if text.startswith(path + ": ") else text
+                if text not in notes:
+                    notes.append(text)
     except Exception as exc:  # every failure becomes the record's row
         from .timebase import start_from_name
 

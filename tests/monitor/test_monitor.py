@@ -262,3 +262,25 @@ def test_existing_cluster_from_dask_scheduler_and_two_workers(campaign, tmp_path
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait()
+
+
+def test_train_until_sets_the_training_records(monitored, campaign):
+    from oma.monitor import analyse
+    from oma.monitor.timebase import read_temperature
+
+    until = pd.Timestamp(campaign["truth"]["start"].iloc[59])
+    _, recs, _, model = analyse(read_parts(monitored["out"]), read_temperature(
+        campaign["temperature"]), train_until=until.isoformat())
+    assert recs["training"].sum() == 60
+    assert (pd.to_datetime(recs.loc[recs["training"], "start"]) <= until).all()
+    assert model["n_training"] == 60 - int((recs["training"] & (recs["error"] != "")).sum())
+
+
+def test_help_shows_every_option_with_its_default(capsys):
+    with pytest.raises(SystemExit):
+        main(["monitor", "--help"])
+    text = capsys.readouterr().out
+    for opt in ("--out", "--temperature", "--train-records", "--train-until", "--scheduler",
+                "--workers", "--method", "--resume", "--quiet", "--verbose"):
+        assert opt in text
+    assert "(default: ssi-cov)" in text and "--workers N" in text
