@@ -620,8 +620,18 @@ class _Limited(io.RawIOBase):
 class _Source:
     """How to (re)open the bytes of a text record: a file, bytes, or an archive stream."""
 
-    def __init__(self, opener, path, limit: int, what: str = "the file"):
+    def __init__(self, opener, path, limit: int, what: str = "the file", size=None,
+                 tail=None):
         self.opener, self.path, self.limit, self.what = opener, path, limit, what
+        self._size, self._tail = size, tail
+
+    def size(self) -> int | None:
+        """Bytes of the text when known (a file, a zip member), for sizing the arrays."""
+        return self._size() if callable(self._size) else self._size
+
+    def tail(self) -> bytes | None:
+        """The last few KiB of the text when cheap to get (a file), else None."""
+        return self._tail() if callable(self._tail) else None
 
     def open(self) -> _Limited:
         return _Limited(self.opener(), self.limit, self.path, self.what)
@@ -661,13 +671,74 @@ def _read_head(fh: _Limited, path):
         return head, "latin-1"
 
 
+class _Columns:
+    """Channels filled chunk by chunk into one flat float64 buffer, channel after channel.
+
+    Sized from an estimate of the number of rows (grown by 25 % when it is short),
+    then compacted in place: the record's array is a view of the buffer, never a
+    second copy of the data.
+    """
+
+    def __init__(self, n_channels: int, rows_hint: int | None, with_time: bool):
+        self.m = n_channels
+        self.cap = max(int(rows_hint or 0), 1 << 16)
+        self.buf = np.empty(self.m * self.cap)
+        self.time = np.empty(self.cap) if with_time else None
+        self.n = 0
+
+    def _grow(self, need: int) -> None:
+        cap = max(int(self.cap * 1.25), need)
+        buf = np.empty(self.m * cap)
+        for i in range(self.m):
+            buf[i * cap:i * cap + self.n] = self.buf[i * self.cap:i * self.cap + self.n]
+        self.buf = buf
+        if self.time is not None:
+            t = np.empty(cap)
+            t[:self.n] = self.time[:self.n]
+            self.time = t
+        self.cap = cap
+
+    def add(self, block: np.ndarray, t: np.ndarray | None) -> None:
+        k = block.shape[0]
+        if self.n + k > self.cap:
+            self._grow(self.n + k)
+        a = self.n
+        for i in range(self.m):
+            self.buf[i * self.cap + a:i * self.cap + a + k] = block[:, i]
+        if t is not None:
+            self.time[a:a + k] = t
+        self.n += k
+
+    def result(self):
+        n = self.n
+        for i in range(1, self.m):  # compact: channel i moves from i*cap to i*n
+            np.copyto(self.buf[i * n:(i + 1) * n], self.buf[i * self.cap:i * self.cap + n])
+        data = self.buf[:self.m * n].reshape(self.m, n)
+        time = None if self.time is None else self.time[:n]
+        return data, time
+
+
+def _rows_hint(src: "_Source", head_rows: list[str], head_bytes: int) -> int | None:
+    """Rows the source holds, estimated from its size and the lengths of its first rows."""
+    size = src.size()
+    if not size or not head_rows:
+        return None
+    per_row = sum(len(r) + 1 for r in head_rows) / len(head_rows)
+    tail = src.tail()
+    if tail:
+        lines = [ln for ln in tail.split(b"\n")[1:] if ln.strip()]
+        if lines:
+            per_row = 0.5 * (per_row + sum(len(ln) + 1 for ln in lines) / len(lines))
+    return int(max(0, size - head_bytes) / max(per_row, 1.0) * 1.02) + 64
+
+
 def _parse_fast(src: _Source, path, *, delimiter=None, header=None, time_column=None,
                 time_unit=None, decimal=None, fs_hint=None) -> Raw:
     """Chunked pandas C parser straight into float64 arrays; _Fallback on anything irregular."""
     import pandas as pd
 
     fh = src.open()
-    chunks, tchunks = [], []
+    store = None
     try:
         head, enc = _read_head(fh, path)
         meta_kv: dict = {}
@@ -702,19 +773,21 @@ def _parse_fast(src: _Source, path, *, delimiter=None, header=None, time_column=
         reader = pd.read_csv(io.BufferedReader(fh, buffer_size=1 << 20), sep=spec.sep or r"\s+",
                              header=None, names=cols, usecols=use, dtype=dtype, comment="#",
                              skip_blank_lines=True, decimal=spec.decimal, keep_default_na=False,
-                             na_values=na, skipinitialspace=True, engine="c", chunksize=1 << 18,
+                             na_values=na, skipinitialspace=True, engine="c", chunksize=1 << 17,
                              encoding="utf-8-sig" if enc == "utf-8" else enc, quotechar='"')
         t0 = None
         ns0 = None
         data_cols = [c for j, c in enumerate(use) if j != spec.tcol]
+        store = _Columns(len(data_cols), _rows_hint(src, rows[k0:], header_end),
+                         spec.tcol is not None)
         with reader:
             for frame in reader:
                 if frame.shape[1] != spec.ncol:
                     raise _Fallback
-                block = frame[data_cols].to_numpy(dtype=np.float64).T.copy()
+                block = frame[data_cols].to_numpy(dtype=np.float64)
                 if np.isnan(block).any():
                     raise _Fallback
-                chunks.append(block)
+                tv = None
                 if spec.tcol is not None:
                     tc = frame[use[spec.tcol]]
                     if dt_col is not None:
@@ -724,14 +797,15 @@ def _parse_fast(src: _Source, path, *, delimiter=None, header=None, time_column=
                         ns = ts.to_numpy().astype("datetime64[ns]").astype(np.int64)
                         if ns0 is None:
                             ns0, t0 = int(ns[0]), ts.iloc[0].to_pydatetime()
-                        tchunks.append((ns - ns0) / 1e9)
+                        tv = (ns - ns0) / 1e9
                     else:
                         tv = tc.to_numpy(dtype=np.float64)
                         if np.isnan(tv).any():
                             raise _Fallback
-                        tchunks.append(tv * spec.time_factor)
-                del frame
-        if not chunks:
+                        tv = tv * spec.time_factor
+                store.add(block, tv)
+                del frame, block, tv
+        if store.n == 0:
             raise _Fallback
         tail = fh.tail
         lineno = fh.newlines + (0 if tail.endswith(b"\n") else 1)
@@ -747,16 +821,9 @@ def _parse_fast(src: _Source, path, *, delimiter=None, header=None, time_column=
         raise
     finally:
         fh.close()
-    n = sum(c.shape[1] for c in chunks)
-    data = np.empty((chunks[0].shape[0], n))
-    a = 0
-    while chunks:
-        c = chunks.pop(0)
-        data[:, a:a + c.shape[1]] = c
-        a += c.shape[1]
-        del c
-    time = np.concatenate(tchunks) if tchunks else None
-    del tchunks
+    n = store.n
+    data, time = store.result()
+    del store
     lines = None
     if k0 < len(linenos) and lineno - linenos[k0] + 1 == n:  # no comment or blank line inside
         lines = _LineMap(linenos[k0], n)
@@ -784,12 +851,22 @@ def _parse_source(src: _Source, path, opts: dict, fs_hint=None) -> Raw:
     return parse_text(_decode(src.read_all(), path), path, fs_hint=fs_hint, **opts)
 
 
+def _file_tail(path, n=16384) -> bytes:
+    with open(path, "rb") as fh:
+        fh.seek(0, 2)
+        end = fh.tell()
+        fh.seek(max(0, end - n))
+        return fh.read()
+
+
 def _file_source(path, limit) -> _Source:
-    return _Source(lambda: open(path, "rb"), path, limit, "the file")
+    return _Source(lambda: open(path, "rb"), path, limit, "the file",
+                   size=lambda: Path(path).stat().st_size, tail=lambda: _file_tail(path))
 
 
 def _bytes_source(data: bytes, path, limit) -> _Source:
-    return _Source(lambda: io.BytesIO(data), path, limit, "the data")
+    return _Source(lambda: io.BytesIO(data), path, limit, "the data", size=len(data),
+                   tail=lambda: data[-16384:])
 
 
 _TEXT_OPTIONS = ("delimiter", "header", "time_column", "time_unit", "decimal")
@@ -954,7 +1031,7 @@ def _read_zip_source(opener, path, member, depth, options, limit):
             raise ReadError(f"member {info.filename!r} cannot be extracted ({exc}); the archive "
                             "may be truncated or use an unsupported compression", path) from None
 
-    src = _Source(member_opener, path, limit, f"member {info.filename!r}")
+    src = _Source(member_opener, path, limit, f"member {info.filename!r}", size=info.file_size)
     return _unpack(src, info.filename, path, None, depth, options, limit)
 
 

@@ -262,3 +262,25 @@ def test_uff_cut_message_names_the_line(tmp_path):
     with pytest.raises(ReadError, match=r"the file ends at line \d+ inside a dataset that began "
                                         r"near line \d+"):
         read(tmp_path / "cut.uff")
+
+
+def test_column_store_grows_and_compacts():
+    store = text_module._Columns(3, rows_hint=10, with_time=True)
+    store.cap = 10  # force growth below the floor
+    store.buf = np.empty(30)
+    store.time = np.empty(10)
+    full = np.arange(3 * 95, dtype=float).reshape(95, 3)
+    for a in range(0, 95, 7):
+        store.add(full[a:a + 7], full[a:a + 7, 0] * 0.5)
+    data, t = store.result()
+    np.testing.assert_array_equal(data, full.T)
+    np.testing.assert_array_equal(t, full[:, 0] * 0.5)
+    assert data.flags.c_contiguous
+
+
+def test_rows_getting_longer_than_the_first_ones(tmp_path):
+    rows = [f"{i / 1000!r},{i}" for i in range(20000)] + \
+           [f"{i / 1000!r},{i}.123456789012" for i in range(20000, 60000)]
+    rec = read(_write(tmp_path, "time,A1\n" + "\n".join(rows) + "\n"))
+    assert rec.n_samples == 60000
+    assert rec.channel("A1")[-1] == pytest.approx(59999.123456789012)
