@@ -239,6 +239,11 @@ class Scenario:
     track: TrackSpec = field(default_factory=TrackSpec)
 
     # ------------------------------------------------------------------ models
+    @property
+    def load_distribution(self) -> str:
+        """How the baseline spreads each axle load (the ``[track]`` table), in plain words."""
+        return self.track.description
+
     def bridge_model(self, modes=None, *, max_frequency: float | None = None):
         """The bridge of this scenario as an :class:`oma.sim.BridgeModel`.
 

@@ -334,7 +334,7 @@ def test_track_table_of_the_contract_parses(tmp_path):
     sp = s.track.load_spread()
     assert isinstance(sp, LoadSpread)
     assert_allclose(sp.weights, [0.25, 0.5, 0.25]) and sp.weights.sum() == pytest.approx(1.0)
-    assert "EN 1991-2" in s.track.description
+    assert "EN 1991-2" in s.track.description and s.load_distribution == s.track.description
     # no [track]: ballasted at 0.6 m, as the contract says
     d = load_scenario(_setup(tmp_path))
     assert d.track.kind == "ballasted" and d.track.sleeper_spacing == 0.6

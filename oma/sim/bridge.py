@@ -895,6 +895,22 @@ class BridgeModel:
         return replace(self, frequency_hz=f, damping_ratio=z, modal_mass=mm, coefficients=A,
                        transverse=B, span_index=S)
 
+    @property
+    def description(self) -> str:
+        """The bridge model in plain words (support system, modes, their source)."""
+        L = " + ".join(f"{v:g}" for v in self.spans)
+        if len(self.spans) == 1:
+            kind = f"one simply supported span of {self.span:g} m"
+        elif self.continuous:
+            kind = f"a girder continuous over {len(self.spans)} spans ({L} m)"
+        else:
+            kind = f"{len(self.spans)} simply supported spans ({L} m)"
+        src = {"beam": "of an analytical beam", "modal_set": "identified"}.get(
+            self.meta.get("source", ""), "")
+        f = np.sort(self.frequency_hz)
+        fr = f"{f[0]:.2f} Hz" if f.size == 1 else f"{f[0]:.2f} .. {f[-1]:.2f} Hz"
+        return f"{kind}; {self.n_modes} {src + ' ' if src else ''}modes, {fr}"
+
     def __repr__(self) -> str:
         sp = ("" if len(self.spans) == 1 else
               f" (continuous over {len(self.spans)} spans)" if self.continuous else

@@ -78,6 +78,8 @@ def test_three_spans_against_an_independent_fe_model():
     assert_allclose(b.modal_mass, M * np.trapezoid(phi ** 2, x, axis=0), rtol=2e-3)
     assert b.continuous and b.spans == spans
     assert "continuous over 3 spans" in repr(b)
+    assert b.description.startswith("a girder continuous over 3 spans (15 + 18 + 15 m); 6 modes of "
+                                    "an analytical beam")
 
 
 def test_ritz_converges_to_the_closed_form():

@@ -13,6 +13,7 @@ from numpy.testing import assert_allclose
 
 from oma.sim import BridgeModel, PassageModel, SpeedProfile, catalogue
 from oma.sim.effects import EFFECT_NAMES, get_effect
+from oma.sim.effects.base import evidence_from
 from oma.sim.effects.speed_variation import acceleration_from_timing
 
 SIM = Path(__file__).resolve().parents[2] / "oma" / "sim"
@@ -78,6 +79,13 @@ def test_free_decay_frequencies_start_the_fit(model):
                                          "frequency_scale_2": pytest.approx(0.87)}
     # through the context as the diagnosis passes it
     assert eff.parameters_for(model, None, {"evidence": ev})[1].start == pytest.approx(0.87)
+    ctx = {"passage": "2", "free_decay": {"1": [(f[0], 0.01)],
+                                          "2": [(0.94 * f[0], 0.02), (0.87 * f[1], 0.015)]}}
+    assert [p.start for p in eff.parameters_for(model, None, ctx)] == pytest.approx([0.94, 0.87])
+    assert evidence_from(ctx)["free_decay_damping"] == pytest.approx([0.02, 0.015])
+    assert evidence_from({"free_decay_start": {"1": 4.2}, "passage": "1"}) == {
+        "free_decay_start_s": 4.2}
+    assert evidence_from({"model": None}) == {}
     # evidence on mode 3 asks for a third factor; a frequency far from every mode is ignored
     ev3 = {"free_decay_frequencies_hz": [0.95 * f[0], 0.97 * f[2], 1.7 * f[0]]}
     p3 = eff.parameters_for(model, evidence=ev3)

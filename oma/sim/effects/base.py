@@ -31,9 +31,43 @@ EVIDENCE_KEYS = {
 ABSURD_FACTOR = 10.0
 
 
+def _per_passage(context: Mapping) -> dict:
+    """The evidence of one passage from the per-passage tables of a diagnosis context:
+    ``'free_decay': {passage: [(frequency_hz, damping_ratio), ...]}`` and
+    ``'free_decay_start': {passage: t}``, for ``context['passage']`` (every passage's
+    rows when it is not given or not in the table)."""
+    out = {}
+    passage = context.get("passage")
+    fd = context.get("free_decay")
+    if isinstance(fd, Mapping) and fd and "free_decay_frequencies_hz" not in context:
+        rows = fd.get(str(passage), fd.get(passage)) if passage is not None else None
+        if rows is None:
+            rows = [r for v in fd.values() for r in (v or ())]
+        f, z = [], []
+        for r in rows or ():
+            if isinstance(r, Mapping):
+                f.append(r.get("frequency_hz", np.nan))
+                z.append(r.get("damping_ratio", np.nan))
+            else:
+                r = list(r)
+                f.append(r[0] if r else np.nan)
+                z.append(r[1] if len(r) > 1 else np.nan)
+        if f:
+            out["free_decay_frequencies_hz"] = f
+            out["free_decay_damping"] = z
+    st = context.get("free_decay_start")
+    if isinstance(st, Mapping) and "free_decay_start_s" not in context and passage is not None:
+        t = st.get(str(passage), st.get(passage))
+        if t is not None:
+            out["free_decay_start_s"] = t
+    return out
+
+
 def evidence_from(context=None, evidence=None) -> dict:
     """The evidence handed to an effect: ``evidence``, else ``context['evidence']``, else the
-    evidence keys found in ``context`` itself (``{}`` when there is none).
+    evidence keys found in ``context`` itself, or the per-passage tables of a diagnosis
+    context (``'free_decay': {passage: [(f_hz, zeta), ...]}``, ``'free_decay_start':
+    {passage: t}`` for ``context['passage']``); ``{}`` when there is none.
 
     Values of :data:`EVIDENCE_KEYS` are converted to float arrays (lists) or floats;
     ``t_free`` is accepted for ``free_decay_start_s``.
@@ -43,6 +77,7 @@ def evidence_from(context=None, evidence=None) -> dict:
         src = context.get("evidence")
         if src is None:
             src = {k: context[k] for k in (*EVIDENCE_KEYS, "t_free") if k in context}
+            src.update(_per_passage(context))
     if not src:
         return {}
     if not isinstance(src, Mapping):
