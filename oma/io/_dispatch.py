@@ -108,7 +108,8 @@ def read(path, format=None, **options):
         Channels to keep, in this order (default all, in file order).
     units : str or dict, optional
         Units of the values in the file (all channels, or ``{channel: unit}``):
-        ``'g'``, ``'mg'``, ``'m/s^2'``, ``'mm/s^2'``, ``'V'``, ... .  They take
+        ``'g'``, ``'mg'``, ``'m/s^2'``, ``'cm/s2'``, ``'µε'``, ``'V'``, ... (letter
+        case matters where an SI prefix does: ``'mV'`` not ``'MV'``).  They take
         precedence over the units the file states.  Values are converted to SI.
         Channels without a stated unit are taken as m/s^2 (listed in
         ``record.meta['assumed_units']``).
@@ -120,7 +121,8 @@ def read(path, format=None, **options):
         coordinates the layout knows (a NaN coordinate keeps the file's),
         directions, and the units/sensitivities of channels whose file does
         not state them (a file unit that contradicts the layout is an error).
-        Layout sensors that are not in the file are ignored.
+        Layout sensors that are not in the file are ignored; a layout that
+        matches no channel of the file is an error.
     resample : bool, optional
         When the time stamps are not uniform, interpolate linearly onto a
         uniform grid (at ``fs`` or at the median step) instead of refusing.

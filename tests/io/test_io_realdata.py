@@ -1,4 +1,4 @@
-"""Real measured records from ../shared/realdata read with the right shapes and rates."""
+"""Real measured records read with the right shapes and rates (skipped when absent)."""
 
 import warnings
 from pathlib import Path
@@ -19,7 +19,7 @@ UNIBW = REALDATA / "unibw_munich_test_bridge" / "UniBw_2022-04-11_ref_support_lo
 
 def _need(path):
     if not path.exists():
-        pytest.skip(f"real data not available: {path} is absent (see ../shared/realdata/README.md)")
+        pytest.skip(f"real data not available: {path.name} is absent")
 
 
 @pytest.mark.parametrize("setup,n_channels", [(1, 6), (2, 8), (3, 8), (4, 8)])
