@@ -905,11 +905,11 @@ class BridgeModel:
             kind = f"a girder continuous over {len(self.spans)} spans ({L} m)"
         else:
             kind = f"{len(self.spans)} simply supported spans ({L} m)"
-        src = {"beam": "of an analytical beam", "modal_set": "identified"}.get(
-            self.meta.get("source", ""), "")
         f = np.sort(self.frequency_hz)
         fr = f"{f[0]:.2f} Hz" if f.size == 1 else f"{f[0]:.2f} .. {f[-1]:.2f} Hz"
-        return f"{kind}; {self.n_modes} {src + ' ' if src else ''}modes, {fr}"
+        src = {"beam": " of an analytical beam", "modal_set": " identified"}.get(
+            self.meta.get("source", ""), "")
+        return f"{kind}; {self.n_modes} modes{src}, {fr}"
 
     def __repr__(self) -> str:
         sp = ("" if len(self.spans) == 1 else
