@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import argparse
-import json
-import math
 import re
 import sys
 from pathlib import Path
+
+from ._common import (HelpFormatter, add_json, add_out, add_plot, add_quiet_verbose,
+                      add_read_options, check_outputs, cli_advice, human_stream, read_inputs,
+                      read_kwargs, save_figure, write_json_output, write_text_output)
 
 __all__ = ["add_parser", "run"]
 
@@ -17,7 +19,7 @@ _METHODS = ["prony", "matrix_pencil", "era", "log_decrement", "all"]
 def add_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "damping", help="damping ratios from the free decay after train passages",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        formatter_class=HelpFormatter,
         description=(
             "For each passage record: find the free decay (after --t-exit, from --t-entry and "
             "--speed with --span and --train-length, from the energy envelope, or from the "
@@ -55,7 +57,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="seconds skipped after t_exit")
     p.add_argument("--method", default="prony", choices=_METHODS,
                    help="fit of the free decay; 'all' runs every method side by side and "
-                        "flags a spread of the damping ratios above 30 %%")
+                        "flags a spread of the damping ratios above 30 %% (default: prony)")
     p.add_argument("--modal-set", metavar="FILE", default=None,
                    help="identified modes (JSON or HDF5 written by oma identify): a fit more "
                         "than 3 %% from every mode is rated uncertain")
@@ -64,25 +66,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         "their harmonics (odd ones below 40 Hz); 'none' for none")
     p.add_argument("--keep-flagged", action="store_true",
                    help="fit channels that the quality check flags (dead, clipped, spikes) too")
-    p.add_argument("--fs", type=float, metavar="HZ", default=None,
-                   help="sampling rate, Hz, for files that do not state it")
-    p.add_argument("--time-column", metavar="NAME|INDEX", default=None,
-                   help="time column of a text file (name or 0-based index; 'none' for none)")
-    p.add_argument("--channels", metavar="A,B,...", default=None,
-                   help="read only these channels")
-    p.add_argument("--units", metavar="UNIT", default=None,
-                   help="units of the values in the file, e.g. g or m/s^2")
-    p.add_argument("--decimal", metavar="CHAR", default=None,
-                   help="decimal separator of a text file, e.g. ','")
-    p.add_argument("-o", "--out", metavar="FILE", default=None,
-                   help="write the table to this CSV file")
-    p.add_argument("--plot", metavar="FILE", default=None,
-                   help="write the fitted decays over the measured ones (PNG, PDF, SVG)")
-    p.add_argument("--json", metavar="FILE", default=None,
-                   help="write the table and notes as JSON ('-' = stdout)")
-    p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
-    p.add_argument("-v", "--verbose", action="store_true",
-                   help="also print the reasons behind every flag and the skipped bands")
+    add_read_options(p, fs_help="sampling rate, Hz, for files that do not state it")
+    add_out(p, help="write the table to this CSV file")
+    add_plot(p, help="write the fitted decays over the measured ones (.png, .pdf, .svg)")
+    add_json(p, help="write the table and the notes as strict JSON ('-' for standard output)")
+    add_quiet_verbose(p)
     return p
 
 
@@ -97,67 +85,14 @@ def _per_file(values, n, name):
     return list(values)
 
 
-def _same(a: Path, b: Path) -> bool:
-    try:
-        return a.resolve() == b.resolve()
-    except OSError:
-        return False
-
-
-def _check_outputs(args):
-    """Refuse an output that is an input, or one file given for two outputs."""
-    inputs = [Path(f) for f in args.files]
-    if args.modal_set:
-        inputs.append(Path(args.modal_set))
-    outs = [(flag, Path(v)) for flag, v in (("--out", args.out), ("--plot", args.plot),
-                                             ("--json", args.json)) if v and v != "-"]
-    for flag, o in outs:
-        for i in inputs:
-            if _same(o, i):
-                raise ValueError(f"{flag} {o} is one of the inputs; writing it would destroy "
-                                 "the record: choose another file name")
-    for k, (f1, o1) in enumerate(outs):
-        for f2, o2 in outs[k + 1:]:
-            if _same(o1, o2):
-                raise ValueError(f"{f1} and {f2} name the same file {o1}; give two files")
-    for flag, o in outs:
-        if not o.parent.exists():
-            raise ValueError(f"{flag} {o}: the folder {o.parent} does not exist")
-
-
-def _read_options(args) -> dict:
-    kw = {}
-    if args.fs is not None:
-        kw["fs"] = args.fs
-    if args.time_column is not None:
-        tc = args.time_column
-        kw["time_column"] = False if tc.lower() in ("none", "false") else \
-            (int(tc) if tc.lstrip("-").isdigit() else tc)
-    if args.channels:
-        kw["channels"] = [c.strip() for c in args.channels.split(",") if c.strip()]
-    if args.units:
-        kw["units"] = args.units
-    if args.decimal:
-        kw["decimal"] = args.decimal
-    return kw
-
-
 def _cli_advice(msg: str) -> str:
-    """Read errors speak of the Python call; on the command line the option is --fs."""
-    msg = re.sub(r"(e\.g\. )?read\(path, fs=[^)]*\)", "--fs HZ", msg)
-    msg = msg.replace("fs=<Hz>", "--fs HZ")
+    """The library's advice in the words of the command line (--fs, --t-exit, ...)."""
+    msg = re.sub(r"(e\.g\. )?read\(path, fs=<?Hz>?\)", "--fs HZ", msg)
+    msg = cli_advice(msg)
     msg = re.sub(r"\bgive t_exit\b", "give --t-exit", msg)
     msg = re.sub(r"give t_entry/t_exit", "give --t-entry/--t-exit", msg)
     msg = msg.replace("t_exit=0 or free_decay=True", "--t-exit 0 or --free-decay")
     return msg
-
-
-def _jsonable(v):
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    if hasattr(v, "item"):
-        return _jsonable(v.item())
-    return v
 
 
 def run(args) -> int:
@@ -167,9 +102,9 @@ def run(args) -> int:
     from ..io import ReadError, read
 
     # with --json - the JSON owns stdout: the table and notes go to stderr
-    stream = sys.stderr if args.json == "-" else sys.stdout
+    stream = human_stream(args)
     say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, file=stream))
-    _check_outputs(args)
+    check_outputs(args, inputs=[*args.files, args.modal_set, *read_inputs(args)])
     n = len(args.files)
     t_exit = _per_file(args.t_exit, n, "t-exit")
     t_entry = _per_file(args.t_entry, n, "t-entry")
@@ -184,7 +119,6 @@ def run(args) -> int:
         if not Path(args.modal_set).exists():
             raise FileNotFoundError(f"--modal-set {args.modal_set}: no such file")
         modes = ModalSet.load(args.modal_set)
-    read_kw = _read_options(args)
     if [v.lower() for v in args.lines] == ["none"]:
         lines = ()
     else:
@@ -200,7 +134,7 @@ def run(args) -> int:
             if not path.exists():
                 raise FileNotFoundError(f"{f}: no such file")
             try:
-                rec = read(path, **read_kw)
+                rec = read(path, **read_kwargs(args, path))
             except ReadError as exc:
                 raise ValueError(_cli_advice(str(exc))) from None
             res = passage_damping(rec, band=args.band, n_modes=args.modes, method=args.method,
@@ -258,10 +192,11 @@ def run(args) -> int:
         if not args.verbose and any(r.notes for r in results):
             say("# bands or channels were skipped; -v lists why")
     if args.out:
-        table.to_csv(args.out, index=False)
-        say(f"wrote {args.out}")
+        write_text_output(args.out, table.to_csv(index=False))
+        if args.out != "-":
+            say(f"wrote {args.out}")
     if args.json:
-        doc = {"rows": [{k: _jsonable(v) for k, v in row.items()}
+        doc = {"rows": [{k: (None if v is pd.NA else v) for k, v in row.items()}
                         for row in table.astype(object).to_dict(orient="records")],
                "passages": [{"file": r.name, "error": r.error, "notes": list(r.notes),
                              "excluded_channels": list(r.excluded),
@@ -269,16 +204,13 @@ def run(args) -> int:
                              "t_end": None if r.segments is None else r.segments.t_end,
                              "segmentation": None if r.segments is None else r.segments.method}
                             for r in results]}
-        text = json.dumps(doc, indent=2, default=str)
-        if args.json == "-":
-            print(text)
-        else:
-            Path(args.json).write_text(text)
+        write_json_output(args.json, doc)
+        if args.json != "-":
             say(f"wrote {args.json}")
     if args.plot:
         from ..plot.damping import plot_passage_damping
 
         fig, _ = plot_passage_damping(results)
-        fig.savefig(args.plot, dpi=110)
+        save_figure(fig, args.plot, dpi=110)
         say(f"wrote {args.plot}")
     return 0

@@ -71,11 +71,12 @@ def test_refuses_output_equal_to_input(tmp_path, capsys):
     for flag in ("-o", "--out", "--plot", "--json"):
         assert main(["damping", str(f), "--free-decay", flag, str(f)]) == 2
         err = capsys.readouterr().err
-        assert err.startswith("oma damping:") and "is one of the inputs" in err
+        assert err.startswith("oma damping:") and "input" in err and err.count("\n") == 1
         assert f.read_bytes() == before
     same = tmp_path / "x.csv"
     assert main(["damping", str(f), "--free-decay", "-o", str(same), "--json", str(same)]) == 2
-    assert "same file" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert err.startswith("oma damping:") and "same" in err
     assert not same.exists()
 
 
