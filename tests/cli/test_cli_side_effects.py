@@ -252,3 +252,35 @@ def test_import_oma_and_the_cli_stay_light():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "-"
+
+
+def test_installed_copy_writes_nothing_into_its_package_folder(tmp_path):
+    """oma copied as an installed package (not the source tree) and run from an empty folder:
+    compiled kernels are cached in the user folder, nothing appears under the package."""
+    import shutil
+
+    pytest.importorskip("numba")
+    site = tmp_path / "site"
+    shutil.copytree(OMA, site / "oma", ignore=shutil.ignore_patterns("__pycache__"))
+    work = tmp_path / "work"
+    work.mkdir()
+    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR",
+                                                            "NUMBA_DISABLE_JIT")}
+    env.update(PYTHONPATH=str(site), XDG_CACHE_HOME=str(tmp_path / "cache"),
+               PYTHONDONTWRITEBYTECODE="1")
+    code = textwrap.dedent("""
+        import numpy as np
+        import oma
+        assert oma.__file__.startswith(%r), oma.__file__
+        from oma.compare._kernels import dtw_band_l1
+        print(dtw_band_l1(np.zeros(30), np.ones(30), 4)[0])
+    """ % str(site))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                         cwd=work, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert float(out.stdout) > 0
+    written = [p.relative_to(site) for p in (site / "oma").rglob("*")
+               if p.is_file() and (p.suffix in (".nbi", ".nbc") or "__pycache__" in p.parts)]
+    assert not written, written
+    assert list((tmp_path / "cache" / "oma" / "numba").rglob("*.nbi"))
+    assert not any(work.iterdir())
