@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .spectra import new_figure
+
 __all__ = ["plot_mode_shapes", "plot_mac"]
 
 
@@ -28,8 +30,6 @@ def plot_mode_shapes(modes, *, ax=None, modes_to_plot=None, along: str = "x", gr
     -------
     (fig, axes)
     """
-    import matplotlib.pyplot as plt
-
     from ..modal.normalization import normalize_shapes, realize_shapes
 
     idx = list(range(modes.n_modes)) if modes_to_plot is None else list(modes_to_plot)
@@ -43,8 +43,8 @@ def plot_mode_shapes(modes, *, ax=None, modes_to_plot=None, along: str = "x", gr
         g = pos[:, "xyz".index(group_by)]
         groups = [np.flatnonzero(g == v) for v in np.unique(g)]
     if ax is None:
-        fig, axes = plt.subplots(len(idx), 1, figsize=(7, 1.6 * len(idx) + 0.8), sharex=True,
-                                 squeeze=False, layout="constrained")
+        fig, axes = new_figure((7, 1.6 * len(idx) + 0.8), len(idx), 1, sharex=True,
+                               squeeze=False)
         axes = axes[:, 0]
     else:
         axes = np.atleast_1d(ax)
@@ -56,8 +56,24 @@ def plot_mode_shapes(modes, *, ax=None, modes_to_plot=None, along: str = "x", gr
             a.plot(xs[o], shapes[o, k], "o-", ms=4)
         a.axhline(0, color="0.6", lw=0.6)
         a.set_ylabel(f"{modes.frequency_hz[k]:.3f} Hz", fontsize="small")
+        a.set_title(_mode_title(modes, k), fontsize="x-small", loc="right")
     axes[-1].set_xlabel(f"{along} [m]" if xs is pos[:, axis] else "channel")
     return fig, axes
+
+
+def _mode_title(modes, k) -> str:
+    """'f = 3.997 +- 0.002 Hz, zeta = 0.59 +- 0.08 %, MPC 1.00, certain' (what is known)."""
+    f, z = modes.frequency_hz[k], modes.damping_ratio[k]
+    fs_, zs = modes.frequency_std[k], modes.damping_std[k]
+    parts = [f"f = {f:.4g}" + (f" ± {fs_:.2g}" if np.isfinite(fs_) else "") + " Hz",
+             f"ζ = {100 * z:.2f}" + (f" ± {100 * zs:.2f}" if np.isfinite(zs) else "") + " %"]
+    mpc = getattr(modes, "mpc", None)
+    if mpc is not None and np.isfinite(mpc[k]):
+        parts.append(f"MPC {mpc[k]:.2f}")
+    q = getattr(modes, "quality", None)
+    if q and q[k]:
+        parts.append(q[k])
+    return ", ".join(parts)
 
 
 def plot_mac(a, b=None, *, ax=None, labels=None):
@@ -67,13 +83,10 @@ def plot_mac(a, b=None, *, ax=None, labels=None):
     -------
     (fig, ax)
     """
-    import matplotlib.pyplot as plt
-
     b = a if b is None else b
     mac = a.mac(b)
     if ax is None:
-        fig, ax = plt.subplots(figsize=(1 + 0.6 * mac.shape[1], 1 + 0.6 * mac.shape[0]),
-                               layout="constrained")
+        fig, ax = new_figure((1 + 0.6 * mac.shape[1], 1 + 0.6 * mac.shape[0]))
     else:
         fig = ax.figure
     im = ax.imshow(mac, vmin=0, vmax=1, cmap="viridis")

@@ -6,6 +6,11 @@ import numpy as np
 
 __all__ = ["plot_stabilization"]
 
+
+def _constrained(fig) -> bool:
+    engine = fig.get_layout_engine()
+    return engine is not None and type(engine).__name__ == "ConstrainedLayoutEngine"
+
 _STYLE = {2: dict(marker="o", color="tab:green", label="stable", s=14),
           1: dict(marker="+", color="tab:blue", label="stable in frequency", s=16),
           0: dict(marker=".", color="0.7", label="unstable", s=5)}
@@ -23,7 +28,9 @@ def plot_stabilization(poles, *, spectrum=None, modes=None, ax=None, freq_range=
         A curve to draw behind (ANPSD or a singular value), on a log scale at
         the right axis.
     modes : ModalSet, optional
-        Selected modes, drawn as vertical lines.
+        Selected modes, drawn as vertical lines labelled with their frequency
+        (Hz) at the top; solid for quality 'certain' (or not assessed), dashed
+        for 'uncertain', dotted for 'suspect'.
     ax : matplotlib Axes, optional
     freq_range : (float, float), optional
         Frequency axis limits, Hz.
@@ -34,13 +41,13 @@ def plot_stabilization(poles, *, spectrum=None, modes=None, ax=None, freq_range=
     -------
     (fig, ax)
     """
-    import matplotlib.pyplot as plt
+    from .spectra import mode_lines, new_figure
 
     if "stability" not in poles.indicators:
         raise ValueError("poles have no 'stability' indicator; call "
                          "oma.identify.stabilization(poles) first")
     if ax is None:
-        fig, ax = plt.subplots(figsize=(9, 5), layout="constrained")
+        fig, ax = new_figure((9, 5.5))
     else:
         fig = ax.figure
     f = poles.frequency_hz
@@ -52,8 +59,7 @@ def plot_stabilization(poles, *, spectrum=None, modes=None, ax=None, freq_range=
         m = (cls == c) & (adm if c else np.ones_like(adm))
         ax.scatter(f[m], poles.orders[m], **_STYLE[c])
     if modes is not None:
-        for fm in modes.frequency_hz:
-            ax.axvline(fm, color="tab:red", lw=0.8, alpha=0.6)
+        mode_lines(ax, modes)
     if spectrum is not None:
         ax2 = ax.twinx()
         ax2.semilogy(spectrum.frequency_hz, np.abs(spectrum.values), color="k", lw=0.8,
@@ -68,6 +74,11 @@ def plot_stabilization(poles, *, spectrum=None, modes=None, ax=None, freq_range=
     ax.set_xlim(*freq_range)
     ax.set_xlabel("frequency [Hz]")
     ax.set_ylabel("model order")
-    ax.set_title(f"Stabilisation diagram ({poles.method})")
-    ax.legend(loc="upper left", fontsize="small")
+    ax.set_title(f"Stabilisation diagram ({poles.method})", pad=28 if modes is not None else 6)
+    # below the axes, outside the diagram: it never covers poles
+    handles, labels = ax.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 6),
+               fontsize="small", frameon=False) if _constrained(fig) else \
+        ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.12),
+                  ncol=min(len(labels), 6), fontsize="small", frameon=False)
     return fig, ax

@@ -29,6 +29,27 @@ def test_stabilization_figure(result):
         plot_stabilization(ssi_cov(rec, orders=[4, 8]))
 
 
+def test_stabilization_legend_outside_and_mode_labels(result):
+    """The legend sits below the diagram (never over the poles); each mode line is labelled
+    with its frequency and styled by its quality class."""
+    rec, _, poles, modes = result
+    marked = modes.with_(quality=("certain",) * (modes.n_modes - 1) + ("uncertain",))
+    fig, ax = plot_stabilization(poles, modes=marked)
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    legends = fig.legends + ([ax.get_legend()] if ax.get_legend() else [])
+    assert len(legends) == 1
+    box = legends[0].get_window_extent(renderer)
+    axbox = ax.get_window_extent(renderer)
+    assert box.y1 <= axbox.y0 + 1, (box, axbox)            # entirely below the axes
+    labels = [t.get_text() for t in legends[0].get_texts()]
+    assert "mode (certain)" in labels and "mode (uncertain)" in labels
+    texts = [t.get_text().strip() for t in ax.texts]
+    assert texts == [f"{f:.3g}" for f in marked.frequency_hz]
+    dashed = [ln for ln in ax.lines if ln.get_linestyle() == "--"]
+    assert len(dashed) >= 1
+
+
 def test_shapes_and_mac_figures(result):
     _, truth, _, modes = result
     fig, axes = plot_mode_shapes(modes)
