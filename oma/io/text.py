@@ -433,9 +433,12 @@ def _make_raw(spec: _Spec, path, columns, time, t0, lines) -> Raw:
             meta["index_column"] = tname
             time = None
         elif spec.time_guessed:
-            meta["time_column"] = f"{tname} (recognised by its uniformly increasing values)"
+            what = repr(tname) if spec.header else f"column {spec.tcol + 1}"
+            meta["time_column"] = f"{what} (recognised by its uniformly increasing values)"
     if not spec.header:
         names = [f"ch{j}" for j in range(len(columns))]
+    if not spec.header:
+        meta["header"] = False
     raw = Raw(path=str(path), columns=columns, names=names, units=units, time=time, t0=t0,
               lines=lines, meta=meta)
     raw.time_unit_stated = spec.time_stated or spec.datetime
@@ -876,14 +879,31 @@ def _text_opts(kw: dict) -> dict:
     return {k: kw.pop(k) for k in _TEXT_OPTIONS if k in kw}
 
 
+def _name_headerless(raw: Raw, options: dict) -> None:
+    """A file without a header: ``channels=[...]`` with one new name per data column names them."""
+    want = options.get("channels")
+    if raw.meta.get("header", True) or want is None or isinstance(want, str):
+        return
+    want = [str(c) for c in want]
+    if len(want) == len(raw.names) and not set(want) <= set(raw.names):
+        raw.names = want
+        raw.meta["names_from"] = "channels="
+        options.pop("channels")
+
+
 def read_csv(path, data: bytes | None = None, *, source: _Source | None = None, max_bytes=None,
              **options):
-    """Read a delimited text record (see the module docstring for what is understood)."""
+    """Read a delimited text record (see the module docstring for what is understood).
+
+    A file without a header row names its channels ``ch0``, ``ch1``, ...; pass
+    ``channels=[...]`` with one name per data column to name them instead.
+    """
     limit = resolve_max_bytes(max_bytes)
     opts = _text_opts(options)
     if source is None:
         source = _bytes_source(data, path, limit) if data is not None else _file_source(path, limit)
     raw = _parse_source(source, path, opts, fs_hint=options.get("fs"))
+    _name_headerless(raw, options)
     return finish(raw, fmt="csv", **options)
 
 
@@ -898,6 +918,7 @@ def read_ascii(path, data: bytes | None = None, *, source: _Source | None = None
     if source is None:
         source = _bytes_source(data, path, limit) if data is not None else _file_source(path, limit)
     raw = _parse_source(source, path, opts, fs_hint=options.get("fs"))
+    _name_headerless(raw, options)
     if raw.time is None and raw.fs is None and options.get("fs") is None:
         raise ReadError("a plain ASCII matrix does not store its sampling rate; pass fs=<Hz>, "
                         "e.g. read(path, fs=40.0)", path)

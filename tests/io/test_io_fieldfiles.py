@@ -284,3 +284,12 @@ def test_rows_getting_longer_than_the_first_ones(tmp_path):
     rec = read(_write(tmp_path, "time,A1\n" + "\n".join(rows) + "\n"))
     assert rec.n_samples == 60000
     assert rec.channel("A1")[-1] == pytest.approx(59999.123456789012)
+
+
+def test_headerless_export_named_with_channels_and_units(tmp_path):
+    text, x, y = _ni_export()
+    p = _write(tmp_path, text, "ni.txt")
+    rec = read(p, channels=["deck_z", "pier_y"], units="g")
+    assert rec.channels == ("deck_z", "pier_y")
+    np.testing.assert_allclose(rec.channel("pier_y"), y * 9.80665, rtol=1e-6, atol=1e-12)
+    assert read(p, channels=["ch1"]).channels == ("ch1",)   # selection still works
