@@ -33,8 +33,13 @@ Defaults where SCENARIO.md is silent
   adds the 4:1 spread through the ballast of 6.3.6.3), ``"slab"`` (rail on elastic
   pads: a beam on an elastic foundation, ``rail_EI`` default 6.4e6 N m^2 and
   ``foundation_modulus`` default 1e8 N/m^2, sampled at the rail supports every
-  ``sleeper_spacing``) or ``"none"`` (point loads).  ``rail_EI`` and
-  ``foundation_modulus`` belong to ``"slab"`` only.  :meth:`Scenario.passage_model`
+  ``sleeper_spacing``) or ``"none"`` (point loads).  A ballasted track may instead
+  take the rail's own distribution over the sleepers, ``distribution = "rail"``: the
+  rail pair (``rail_EI``, default two UIC 60 rails, 1.28e7 N m^2) on the pads, sleepers
+  and ballast (``foundation_modulus``, default 1.4e8 N/m^2) as a beam on an elastic
+  foundation, its support pressure sampled at the sleepers (``distribution = "en1991"``,
+  the default, is the rule of 6.3.6.2; giving ``rail_EI`` or ``foundation_modulus``
+  with a ballasted track means ``"rail"``).  :meth:`Scenario.passage_model`
   spreads the loads so; :attr:`TrackSpec.description` says it in words.
 - Speeds above 150 m/s and accelerations beyond +-5 m/s^2 are refused (no train runs so).
 - Optional top-level ``title`` and ``description`` strings are kept.
@@ -65,7 +70,15 @@ _TOP_KEYS = ("bridge", "sensors", "ambient", "passages", "trains", "track", "tit
              "description")
 _BRIDGE_KEYS = ("span", "spans", "mass_per_length", "decks", "beam", "continuous", "name")
 _CONTINUOUS_KEYS = ("spans",)
-_TRACK_TABLE_KEYS = ("kind", "sleeper_spacing", "rail_EI", "foundation_modulus", "ballast_depth")
+_TRACK_TABLE_KEYS = ("kind", "sleeper_spacing", "distribution", "rail_EI", "foundation_modulus",
+                     "ballast_depth")
+#: how a ballasted track spreads the loads when the file does not say (EN 1991-2 6.3.6.2)
+BALLASTED_DISTRIBUTION = "en1991"
+#: the rail pair of a ballasted track (two UIC 60 rails), N m^2
+BALLASTED_RAIL_EI = 2 * RAIL_EI_UIC60
+#: support modulus of the rail pair on pads, sleepers and ballast, N/m^2 (pads and ballast
+#: in series, e.g. 3e8 and 1.2e8 N/m per sleeper 0.6 m apart)
+BALLASTED_FOUNDATION_MODULUS = 1.4e8
 #: the ``[track]`` kinds and the load spread each stands for
 TRACK_KINDS = {"ballasted": "sleepers", "slab": "boef", "none": "none"}
 #: default foundation modulus of the rail pads of a slab track, N/m^2
@@ -96,6 +109,9 @@ class TrackSpec:
         N/m^2 ('slab'; default 1e8).
     ballast_depth : float
         m ('ballasted'; 0: the 6.3.6.2 distribution over the sleepers only).
+    distribution : {'en1991', 'rail'}
+        'ballasted': the 1/4 - 1/2 - 1/4 rule of EN 1991-2 6.3.6.2, or the rail's own
+        distribution over the sleepers (a beam on an elastic foundation).
     """
 
     kind: str = "ballasted"
@@ -103,9 +119,25 @@ class TrackSpec:
     rail_EI: float | None = None
     foundation_modulus: float | None = None
     ballast_depth: float = 0.0
+    distribution: str = BALLASTED_DISTRIBUTION
 
     def load_spread(self) -> LoadSpread:
         """The distribution of each axle load over the deck (:func:`oma.sim.load_spread`)."""
+        if self.kind == "ballasted" and self.distribution == "rail":
+            sp = load_spread("boef", self.sleeper_spacing,
+                             rail_EI=self.rail_EI if self.rail_EI is not None else BALLASTED_RAIL_EI,
+                             foundation_modulus=(self.foundation_modulus
+                                                 if self.foundation_modulus is not None
+                                                 else BALLASTED_FOUNDATION_MODULUS))
+            EI = self.rail_EI if self.rail_EI is not None else BALLASTED_RAIL_EI
+            k = (self.foundation_modulus if self.foundation_modulus is not None
+                 else BALLASTED_FOUNDATION_MODULUS)
+            beta = (k / (4 * EI)) ** 0.25
+            return LoadSpread(sp.offsets, sp.weights, "boef",
+                              f"each axle load spread by the rail over {sp.n_points} sleepers "
+                              f"{self.sleeper_spacing:g} m apart, as a beam on an elastic "
+                              f"foundation (rail EI {EI:.3g} N m^2, support modulus {k:.3g} N/m^2: "
+                              f"characteristic length {1 / beta:.2f} m)")
         if self.kind == "slab":
             return load_spread("boef", self.sleeper_spacing,
                                rail_EI=self.rail_EI if self.rail_EI is not None else RAIL_EI_UIC60,
@@ -585,23 +617,40 @@ def _parse_track(c: _Ctx, t) -> TrackSpec:
         if spacing > 2.0:
             raise c.err("track.sleeper_spacing", f"{spacing:g} m is implausible: sleepers lie "
                                                  "0.5-0.75 m apart (limit 2 m); give it in m")
+    distribution = t.get("distribution")
+    if distribution is not None:
+        if kind != "ballasted":
+            raise c.err("track.distribution", f"distribution belongs to kind = \"ballasted\"; kind = "
+                                              f"{kind!r} has its own: remove it")
+        if distribution not in ("en1991", "rail"):
+            raise c.err("track.distribution", f"{distribution!r} must be 'en1991' (1/4 - 1/2 - 1/4 "
+                                              "over three sleepers) or 'rail' (the rail's own "
+                                              "distribution over the sleepers)")
     out = {}
     for key, unit in (("rail_EI", "N m^2"), ("foundation_modulus", "N/m^2")):
         if key in t:
-            if kind != "slab":
-                raise c.err(f"track.{key}", f"{key} belongs to kind = \"slab\" (a rail on elastic "
-                                            f"pads); kind = {kind!r} does not use it: remove it or "
-                                            "set kind = \"slab\"")
+            if kind == "none" or (kind == "ballasted" and distribution == "en1991"):
+                raise c.err(f"track.{key}", f"{key} belongs to kind = \"slab\" or to a ballasted "
+                                            f"track with distribution = \"rail\"; kind = {kind!r}"
+                                            + (" with distribution = \"en1991\"" if distribution
+                                               else "") + " does not use it: remove it")
             out[key] = c.num(t[key], f"track.{key}", unit=unit, positive=True)
+    if kind == "ballasted" and distribution is None:
+        distribution = "rail" if out else BALLASTED_DISTRIBUTION
     depth = 0.0
     if "ballast_depth" in t:
+        if kind == "ballasted" and distribution == "rail":
+            raise c.err("track.ballast_depth", "ballast_depth belongs to distribution = \"en1991\" "
+                                               "(the 4:1 spread of 6.3.6.3); the rail distribution "
+                                               "has its own foundation_modulus: remove one of them")
         if kind != "ballasted":
             raise c.err("track.ballast_depth", f"ballast_depth belongs to kind = \"ballasted\"; "
                                                f"kind = {kind!r} has no ballast: remove it")
         depth = c.num(t["ballast_depth"], "track.ballast_depth", unit="m", nonneg=True)
         if depth > 2.0:
             raise c.err("track.ballast_depth", f"{depth:g} m is implausible (limit 2 m); give it in m")
-    spec = TrackSpec(kind, spacing, out.get("rail_EI"), out.get("foundation_modulus"), depth)
+    spec = TrackSpec(kind, spacing, out.get("rail_EI"), out.get("foundation_modulus"), depth,
+                     distribution if kind == "ballasted" else BALLASTED_DISTRIBUTION)
     try:
         spec.load_spread()
     except ValueError as exc:

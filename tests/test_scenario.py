@@ -349,13 +349,29 @@ def test_track_table_of_the_contract_parses(tmp_path):
     assert none.track.load_spread().n_points == 1
     bal = load_scenario(_setup(tmp_path, _with_track('[track]\nballast_depth = 0.35\n')))
     assert bal.track.load_spread().n_points == 15
+    # the rail's own distribution over the sleepers (beam on an elastic foundation)
+    rail = load_scenario(_setup(tmp_path, _with_track('[track]\ndistribution = "rail"\n')))
+    assert rail.track.distribution == "rail" and rail.track.load_spread().kind == "boef"
+    off = rail.track.load_spread().offsets
+    assert_allclose(off / 0.6, np.round(off / 0.6), atol=1e-9)  # one point per sleeper
+    assert "17 sleepers 0.6 m apart, as a beam on an elastic foundation" in rail.track.description
+    implied = load_scenario(_setup(tmp_path, _with_track('[track]\nfoundation_modulus = 1.4e8\n')))
+    assert implied.track.distribution == "rail"
+    assert_allclose(implied.track.load_spread().weights, rail.track.load_spread().weights)
+    assert d.track.distribution == "en1991"
 
 
 @pytest.mark.parametrize("table, message", [
     ('[track]\nkind = "ballast"\n', r"track\.kind: 'ballast' must be one of 'ballasted', 'slab', 'none'"),
     ('[track]\nsleeper_spacing = -0.6\n', r"track\.sleeper_spacing: -0.6 must be > 0 \(m\)"),
     ('[track]\nsleeper_spacing = 6.0\n', r"track\.sleeper_spacing: 6 m is implausible"),
-    ('[track]\nrail_EI = 6.4e6\n', r"track\.rail_EI: rail_EI belongs to kind = \"slab\""),
+    ('[track]\ndistribution = "en1991"\nrail_EI = 6.4e6\n',
+     r"track\.rail_EI: rail_EI belongs to kind = \"slab\" or to a ballasted track with"),
+    ('[track]\nkind = "none"\nfoundation_modulus = 1e8\n', r"track\.foundation_modulus: .*belongs"),
+    ('[track]\ndistribution = "uniform"\n', r"track\.distribution: 'uniform' must be 'en1991'"),
+    ('[track]\nkind = "slab"\ndistribution = "rail"\n', r"track\.distribution: distribution belongs"),
+    ('[track]\ndistribution = "rail"\nballast_depth = 0.3\n', r"track\.ballast_depth: ballast_depth "
+                                                              r"belongs to distribution"),
     ('[track]\nkind = "slab"\nfoundation_modulus = "soft"\n',
      r"track\.foundation_modulus: 'soft' must be a number \(N/m\^2\)"),
     ('[track]\nkind = "none"\nballast_depth = 0.3\n', r"track\.ballast_depth: ballast_depth belongs"),
