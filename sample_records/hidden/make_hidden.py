@@ -47,6 +47,7 @@ fe = _load_fe()
 
 __all__ = ["SEED", "FS", "AMBIENT_FS", "FREE_DECAY", "BRIDGES", "CASES", "CASE_NAMES",
            "bridge", "sensors", "train_vehicles", "case_passages", "passage_model",
+           "baseline_passage", "clean_response", "static_axles",
            "true_exit_time", "generate_case", "generate_ambient", "scenario_toml", "truth",
            "write_case", "write_all", "readme_text", "main"]
 
@@ -269,8 +270,10 @@ CASES = {
         bridge="eccentric", train="sample",
         effects=(("speed_variation", {"acceleration": -0.7}),
                  ("load_eccentricity", {"eccentricity": 0.5}))),
-    "en57_control": dict(bridge="standard", train="en57", passages=P3_EN57, effects=()),
-    "acela_control": dict(bridge="standard", train="acela", effects=()),
+    "en57_vehicle_dynamics": dict(bridge="standard", train="en57", passages=P3_EN57,
+                                  effects=(("vehicle_dynamics", {}),)),
+    "acela_vehicle_dynamics": dict(bridge="standard", train="acela",
+                                   effects=(("vehicle_dynamics", {}),)),
     "twin_deck_traffic_stiffness": dict(bridge="twin_deck", train="sample",
                                         effects=(("traffic_stiffness", TS),)),
     "two_span_control": dict(bridge="two_span", train="sample", effects=()),
@@ -282,9 +285,10 @@ CASES = {
 CASE_NAMES = tuple(CASES)
 
 SUMMARIES = {
-    "vehicle_dynamics": "the train is four pitch-plane cars (body, bogies, wheelsets, primary "
-                        "and secondary suspensions) on Hertz contact springs, on a perfect "
-                        "track; the scenario gives every vehicle parameter",
+    "vehicle_dynamics": "the vehicles' inertia and suspensions on Hertz wheel contacts, on a "
+                        "perfect track (sample train: four pitch-plane cars; EN57: axle double "
+                        "oscillators; ACELA: eight pitch-plane cars); the scenario gives every "
+                        "vehicle parameter (or the catalogue name)",
     "amplitude_dependent_damping": "zeta_j = zeta0_j + 0.03 a_j with a_j = omega_j^2 "
                                    "sqrt(q_j^2 + (qdot_j/omega_j)^2) the running modal "
                                    "acceleration amplitude (shape max 1 on the deck), zeta0 "
@@ -447,6 +451,37 @@ def _clean(case: str, index: int) -> np.ndarray:
     run_in = 3.0 if "track_irregularity" in _effects(case) else 1.0
     t, Y, _ = fe.simulate(br, ps, duration=record_duration(case, index) - 1.0 / FS,
                           dt=DT, sensors=sens, run_in=run_in, structure=st, modal=md)
+    return Y
+
+
+def baseline_passage(case: str, index: int):
+    """(FE bridge, fe_model.Passage) of what the scenario says for passage ``index``: the
+    bridge at ambient level with its track where the scenario puts it, the train's
+    static axle loads as moving forces on the rail at the stated entry speed, nothing
+    hidden.  The FE counterpart of the diagnosis's baseline."""
+    c = _check(case)
+    p = case_passages(case)[index]
+    br = bridge(c["bridge"])
+    track = p["track"]
+    if c["bridge"] == "eccentric":
+        br = bridge(c["bridge"], tracks=(p["track_y"],))
+        track = 0
+    pos, load = static_axles(c["train"])
+    ps = fe.Passage((fe.moving_forces(pos, load),), fe.SpeedProfile(p["speed"]), p["t_entry"],
+                    p["direction"], track)
+    return br, ps
+
+
+def clean_response(case: str, index: int, *, baseline: bool = False) -> np.ndarray:
+    """The noise-free deck accelerations (6, n) at 512 Hz of passage ``index``: the truth,
+    or (``baseline=True``) the FE baseline of :func:`baseline_passage`."""
+    if not baseline:
+        return _clean(case, index)
+    br, ps = baseline_passage(case, index)
+    st, md = _structure(br, ps.track)
+    sens = [(s["x"], s["y"]) for s in sensors(_check(case)["bridge"])]
+    _, Y, _ = fe.simulate(br, ps, duration=record_duration(case, index) - 1.0 / FS, dt=DT,
+                          sensors=sens, run_in=1.0, structure=st, modal=md)
     return Y
 
 
