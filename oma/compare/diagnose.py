@@ -376,12 +376,17 @@ def diagnose_scenario(scenario, models: Mapping, *, fit_passage: int | Sequence 
                         "to baseline PassageModels")
     keys = [int(k) for k in models]
     measured = {k: scenario.read_passage(k) for k in keys}
-    return diagnose({k: models[k] for k in keys}, measured, fit_passage=fit_passage,
-                    validation_passage=validation_passage, candidates=candidates,
-                    sensors=scenario.sensors, modes=modes,
-                    evidence=free_decay_evidence(damping), options=options,
-                    description=description or "identified modes + moving static axle loads",
-                    progress=progress, **tuning)
+    d = diagnose({k: models[k] for k in keys}, measured, fit_passage=fit_passage,
+                 validation_passage=validation_passage, candidates=candidates,
+                 sensors=scenario.sensors, modes=modes,
+                 evidence=free_decay_evidence(damping), options=options,
+                 description=description or "identified modes + moving static axle loads",
+                 progress=progress, **tuning)
+    name = getattr(getattr(scenario, "path", None), "name", "")
+    if name:  # the warnings that name a field of the file name the file too
+        d = replace(d, warnings=tuple(f"{name}: {w}" if w.startswith("passages[") else w
+                                      for w in d.warnings))
+    return d
 
 
 def error_history(baselines, measured, effects, *, fit_passage=0, validation_passage=1,
