@@ -440,7 +440,9 @@ def modes(st: Structure, fmax: float | None = None, n: int = 20):
     """Natural frequencies (Hz), shapes (n_dof, k, max |deck w| = 1) and modal masses of
     the structure (no vehicles, no modal stiffness change), lowest first."""
     k = min(n, st.n - 2)
-    w2, phi = spla.eigsh(st.K.tocsc(), k=k, M=st.M.tocsc(), sigma=-1.0, which="LM")
+    # a fixed start vector: the same shapes (to the last bit) on every run
+    v0 = np.linspace(1.0, 2.0, st.n)
+    w2, phi = spla.eigsh(st.K.tocsc(), k=k, M=st.M.tocsc(), sigma=-1.0, which="LM", v0=v0)
     order = np.argsort(w2)
     w2, phi = w2[order], phi[:, order]
     f = np.sqrt(np.maximum(w2, 0)) / (2 * np.pi)
