@@ -1,10 +1,14 @@
 """Physical and size limits of the simulator: inputs beyond them are refused before any work.
 
-MAX_SPEED            m/s; the fastest trains run at 100 m/s (360 km/h), records near 160 m/s
-MAX_FREQUENCY        Hz; a bridge model beyond it is a spectrum, not a train-bridge model
+MAX_SPEED            m/s (540 km/h); service trains run up to 100 m/s (360 km/h)
+MAX_ACCELERATION     m/s^2 of traction or braking
+MAX_FREQUENCY        Hz: the highest ``max_frequency`` a bridge model may keep
 MAX_MODES            modes of one bridge model
-MAX_STATE_VALUES     samples x stored states of one simulation (memory: 8 bytes each)
-SWEEP_WARN_SECONDS   estimated run time of a sweep above which a progress callback is called
+MAX_STATE_VALUES     values one simulation may allocate (8 bytes each: 1.5 GiB)
+MAX_SWEEP_STEPS      time steps over all speeds of one sweep (about half an hour on one core)
+
+Each check names the value, the limit and the fix (``simulate`` and ``sweep`` check
+their sizes before allocating; ``oma.sim.simulate.sweep_size`` estimates a sweep's time).
 """
 
 from __future__ import annotations
