@@ -104,6 +104,15 @@ def _os_error(exc: OSError) -> str:
     return f"{path}: {why}; {fix}" if path else f"{why}; {fix}"
 
 
+def _option_strings(parser, command) -> set:
+    """The option strings of ``command``'s parser (to rephrase library advice as options)."""
+    try:
+        sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+        return {o for a in sub.choices[command]._actions for o in a.option_strings}
+    except (StopIteration, KeyError, AttributeError):
+        return set()
+
+
 def main(argv=None) -> int:
     """Run ``oma`` with ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
     argv = sys.argv[1:] if argv is None else list(argv)
@@ -119,7 +128,7 @@ def main(argv=None) -> int:
         parser.print_usage(sys.stderr)
         print("oma: error: give a command (oma --help lists them)", file=sys.stderr)
         return 2
-    from ._common import cli_logging
+    from ._common import cli_advice, cli_logging
 
     name = f"oma {args.command}"
     verbose = int(getattr(args, "verbose", 0) or 0)
@@ -147,7 +156,8 @@ def main(argv=None) -> int:
                 import traceback
 
                 traceback.print_exc()
-            msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
+            msg = str(exc.args[0] if isinstance(exc, KeyError) and exc.args else exc)
+            msg = cli_advice(msg, _option_strings(parser, args.command))
             print(f"{name}: error: {msg}", file=sys.stderr)
             return 2
         except OSError as exc:

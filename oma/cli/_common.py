@@ -472,22 +472,31 @@ _ADVICE_KEYS = ("time_column", "fill_gaps", "resample", "member", "variable", "d
                 "format", "decimal", "delimiter", "channels", "units", "sensitivity", "layout",
                 "inputs")
 _ADVICE = [
-    (re.compile(r"\bresample=True\b"), "--resample"),
-    (re.compile(r"\b(?:read\([^)]*\bfs=([0-9.]+)\))"), r"--fs \1"),
-    (re.compile(r"\bfs=<Hz>"), "--fs HZ"),
-    (re.compile(r"\bfs=([0-9][0-9.]*)"), r"--fs \1"),
-    (re.compile(r"\bfs=(?=[\s,;.)]|$)"), "--fs HZ"),
-    (re.compile(r"\bfrequencies=\[([^\]]*)\]"),
+    ("resample", re.compile(r"\bresample=True\b"), "--resample"),
+    ("fs", re.compile(r"\b(?:read\([^)]*\bfs=([0-9.]+)\))"), r"--fs \1"),
+    ("fs", re.compile(r"\bfs=<Hz>"), "--fs HZ"),
+    ("fs", re.compile(r"\bfs=([0-9][0-9.]*)"), r"--fs \1"),
+    ("fs", re.compile(r"\bfs=(?=[\s,;.)]|$)"), "--fs HZ"),
+    ("frequencies", re.compile(r"\bfrequencies=\[([^\]]*)\]"),
      lambda m: "--frequencies " + ",".join(v.strip() for v in m.group(1).split(","))),
-    (re.compile(r"\b(" + "|".join(_ADVICE_KEYS) + r")=(\'[^\']*\'|\"[^\"]*\"|<[^>]*>|[^\s,;)]+)?"),
+] + [
+    (key, re.compile(r"\b(" + key + r")=(\'[^\']*\'|\"[^\"]*\"|<[^>]*>|[^\s,;)]+)?"),
      lambda m: "--" + m.group(1).replace("_", "-")
-     + ((" " + m.group(2).strip("'\"")) if m.group(2) else "")),
+     + ((" " + m.group(2).strip("'\"")) if m.group(2) else ""))
+    for key in _ADVICE_KEYS
 ]
 
 
-def cli_advice(message: str) -> str:
+def cli_advice(message: str, options=None) -> str:
     """Rephrase the library's keyword advice (``fs=40``, ``resample=True``, ``member=...``)
-    in the words of the command line (``--fs 40``, ``--resample``, ``--member ...``)."""
-    for pattern, repl in _ADVICE:
+    in the words of the command line (``--fs 40``, ``--resample``, ``--member ...``).
+
+    With ``options`` (the option strings of the running command), only keywords
+    that are options of the command are rephrased, so an error never prescribes
+    an option the command does not have.
+    """
+    for key, pattern, repl in _ADVICE:
+        if options is not None and "--" + key.replace("_", "-") not in options:
+            continue
         message = pattern.sub(repl, message)
     return message

@@ -268,3 +268,14 @@ def test_identify_okid_era_passes_inputs_to_the_identifier(tmp_path, capsys, mon
     import json
 
     assert json.loads(out.read_text())["inputs"] == ["G"]
+
+
+def test_error_advice_names_only_options_the_command_has(monkeypatch, capsys):
+    def run(args):
+        raise ValueError("choose one with member='a.csv', or pass frequencies=[1.2, 3.4]")
+
+    monkeypatch.setattr(oma.cli.info, "run", run)
+    assert main(["info", "x.zip"]) == 2
+    err = capsys.readouterr().err
+    assert "--member a.csv" in err            # oma info has --member
+    assert "frequencies=[1.2, 3.4]" in err    # but no --frequencies: left as it is
