@@ -95,6 +95,21 @@ def test_free_decay_frequencies_start_the_fit(model):
         "frequency_scale_1": pytest.approx(0.81), "frequency_scale_2": 1.0}
 
 
+def test_free_decay_frequencies_are_matched_to_the_modes_in_order():
+    """9.62 / 11.58 Hz at ambient level, 8.9-9.1 and 10.1-10.2 Hz in the free decays: the
+    10.15 Hz group is mode 2 lowered by 12 %, not mode 1 raised by 5 %."""
+    from oma.sim.effects.traffic_stiffness import evidence_shifts
+
+    ev = {"free_decay_frequencies_hz": [8.9, 9.1, 10.1, 10.2, 9.0, 10.15]}
+    sh = evidence_shifts([11.58, 9.62, 25.0], ev)
+    assert sorted(sh) == [0, 1]
+    assert sh[0] == pytest.approx(9.0 / 9.62, rel=1e-3)
+    assert sh[1] == pytest.approx(10.15 / 11.58, rel=2e-3)
+    # a lone frequency far from every mode is left out; one near mode 3 goes there
+    assert evidence_shifts([9.62, 11.58, 25.0], {"free_decay_frequencies_hz": [40.0]}) == {}
+    assert list(evidence_shifts([9.62, 11.58, 25.0], {"free_decay_frequencies_hz": [24.0]})) == [2]
+
+
 def test_signature_and_evidence_use_the_free_decay_frequencies(model):
     eff = get_effect("traffic_stiffness")
     f = model.bridge.frequency_hz

@@ -9,6 +9,7 @@ them as ``evidence={"free_decay_frequencies_hz": [...]}``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Mapping
 
@@ -64,23 +65,67 @@ def mode_shifts(comparison, phase="free") -> dict:
     return out
 
 
+def _clusters(f: np.ndarray, tol: float = 0.03) -> list:
+    """Sorted frequencies grouped where neighbours lie within ``tol`` (relative): their means."""
+    f = np.sort(f)
+    groups = [[f[0]]]
+    for v in f[1:]:
+        if v <= groups[-1][-1] * (1 + tol):
+            groups[-1].append(v)
+        else:
+            groups.append([v])
+    return [float(np.mean(g)) for g in groups]
+
+
 def evidence_shifts(model_hz, evidence) -> dict:
     """Mode index (by frequency order, 0-based) -> measured free-decay frequency / model
-    frequency, for the evidence frequencies within 20 % of a model mode (the nearest one;
-    several on one mode are averaged)."""
+    frequency.
+
+    The free-decay frequencies (of one or several passages) are grouped where they lie
+    within 3 % of each other, and the groups are matched to the model's modes in
+    frequency order (softening keeps the order of the modes: a mode lowered by 13 % is
+    not taken for the one below it), each within 20 % of its mode; the order-keeping
+    match of the most groups with the smallest sum of ``|ln(f_measured / f_model)|`` wins.
+    """
     ev = evidence_from(evidence=evidence) if evidence is not None else {}
     f_ev = np.asarray(ev.get("free_decay_frequencies_hz", []), float)
     f_ev = f_ev[np.isfinite(f_ev) & (f_ev > 0)]
     f = np.sort(np.asarray(model_hz, float))
     if f_ev.size == 0 or f.size == 0:
         return {}
-    groups: dict = {}
-    for fe in f_ev:
-        rel = np.abs(fe / f - 1.0)
-        j = int(np.argmin(rel))
-        if rel[j] <= MATCH:
-            groups.setdefault(j, []).append(fe / f[j])
-    return {j: float(np.mean(v)) for j, v in sorted(groups.items())}
+    c = _clusters(f_ev)
+    p, n = len(c), f.size
+    skip = 1.0  # more than any match costs: every group that can be matched is
+    # dp[i][j]: best cost of the first i groups on the first j modes (order kept)
+    INF = float("inf")
+    dp = [[INF] * (n + 1) for _ in range(p + 1)]
+    how = [[None] * (n + 1) for _ in range(p + 1)]
+    for j in range(n + 1):
+        dp[0][j] = 0.0
+    for i in range(1, p + 1):
+        for j in range(n + 1):
+            best, arg = dp[i - 1][j] + skip, ("skip_group", j)   # group i left out
+            if j > 0 and dp[i][j - 1] < best:
+                best, arg = dp[i][j - 1], ("skip_mode", j - 1)    # mode j unmatched
+            if j > 0:
+                r = c[i - 1] / f[j - 1]
+                if abs(r - 1.0) <= MATCH:
+                    cost = dp[i - 1][j - 1] + abs(math.log(r))
+                    if cost < best:
+                        best, arg = cost, ("match", j - 1)
+            dp[i][j], how[i][j] = best, arg
+    out = {}
+    i, j = p, n
+    while i > 0:
+        kind, jj = how[i][j]
+        if kind == "match":
+            out[jj] = c[i - 1] / f[jj]
+            i, j = i - 1, jj
+        elif kind == "skip_mode":
+            j = jj
+        else:
+            i -= 1
+    return dict(sorted(out.items()))
 
 
 @dataclass(frozen=True)
