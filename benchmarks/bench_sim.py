@@ -2,7 +2,7 @@
 
     python benchmarks/bench_sim.py [--quick]
 
-Cases (issue 5):
+Cases:
 
 1. one passage of an 8-car pitch-plane train (80 vehicle DOF) over a 30-mode bridge,
    dt = 1 ms, 15 s of simulated time; target < 50 ms after compilation;
