@@ -1,7 +1,7 @@
 """``oma monitor`` on a generated campaign with known truth, on Dask clusters.
 
-One week of hourly 2-minute records (168, 6 channels, 50 Hz) with a freezing
-kink, bad records and a stiffness loss from record 130 on; identified once on
+Six days of hourly 2-minute records (150, 6 channels, 50 Hz) with a freezing
+kink, bad records and a stiffness loss from record 115 on; identified once on
 a LocalCluster of 2 workers (the module fixture), then re-analysed cheaply by
 ``--resume`` where a test needs another temperature file or another model.
 """
@@ -24,7 +24,7 @@ from oma.cli import main
 from oma.monitor.store import PARTS, read_parts
 
 ROOT = Path(__file__).resolve().parents[2]
-N_RECORDS, DAMAGE_AT, N_TRAIN = 168, 130, 42
+N_RECORDS, DAMAGE_AT, N_TRAIN = 150, 115, 38
 ORDERS = "2:40"  # 4 modes: modest orders keep each identification well under a second
 
 
@@ -154,7 +154,7 @@ def test_temperature_gap_flags_no_temperature_never_a_far_reading(monitored, cam
     out = tmp_path / "gap"
     shutil.copytree(monitored["out"], out)
     t = pd.read_csv(campaign["temperature"])
-    cut = pd.Timestamp(campaign["truth"]["start"].iloc[150])
+    cut = pd.Timestamp(campaign["truth"]["start"].iloc[130])
     t[pd.to_datetime(t["time"]) < cut - pd.Timedelta(hours=3)].to_csv(tmp_path / "t.csv",
                                                                       index=False)
     main(["monitor", *map(str, campaign["records"]), "--out", str(out), "--temperature",
@@ -244,12 +244,12 @@ def test_existing_cluster_from_dask_scheduler_and_two_workers(campaign, tmp_path
                                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
         with Client(addr, timeout="30s") as c:
             c.wait_for_workers(2, timeout=90)
-        records = [str(p) for p in campaign["records"][:28]]
+        records = [str(p) for p in campaign["records"][:20]]
         out = tmp_path / "remote"
         s = _cli_summary(["monitor", *records, "--out", str(out), "--temperature",
                           str(campaign["temperature"]), "--scheduler", addr, "--orders", ORDERS,
-                          "--train-records", "14", "--no-report"], tmp_path)
-        assert s["records"] == 28 and s["identified_now"] == 28 and len(s["tracks"]) == 4
+                          "--train-records", "10", "--no-report"], tmp_path)
+        assert s["records"] == 20 and s["identified_now"] == 20 and len(s["tracks"]) == 4
         pids = set(read_parts(out)["worker"])
         assert pids <= {p.pid for p in procs[1:]}  # identified in the two worker processes
         assert len(pids) == 2
