@@ -1,7 +1,8 @@
-"""``oma identify FILE --method {era,ssi-cov,ssi-data,fdd,efdd}``: modes of an ambient record.
+"""``oma identify FILE --method {era,ssi-cov,ssi-data,fdd,efdd,okid-era}``: modes of a record.
 
-Writes the automatically selected modes, sorted by frequency, as JSON (to
-``--out`` or stdout)::
+Writes the automatically selected modes, sorted by frequency, as strict JSON
+(to ``-o/--out`` and/or ``--json FILE``, else standard output; ``-`` is
+standard output)::
 
     {"method": "ssi-cov", "file": "ambient.csv", "fs": 256.0, "channels": [...],
      "modes": [{"frequency_hz": 6.001, "damping_ratio": 0.0141,
@@ -13,9 +14,16 @@ Writes the automatically selected modes, sorted by frequency, as JSON (to
 (``--chunk-seconds``) from the dataset without loading the record, for records of
 many hours; memory stays that of one chunk.
 
+``--method okid-era --inputs CH [CH ...]`` identifies input-output: the named
+channels hold the measured input (ground motion at the foundation, a
+drop-weight force), the others the response.
+
 ``--plot FILE.png`` saves the stabilisation diagram (state-space methods; the
 ANPSD behind it) or the singular values with the picked peaks (FDD / EFDD).
-Progress over the model orders goes to stderr.
+Every option of :func:`oma.io.read` is an option here (``--time-column``,
+``--channels``, ``--units``, ``--member``, ``--fill-gaps``, ...).  Outputs are
+checked before the record is read.  Progress over the model orders goes to
+stderr.
 """
 
 from __future__ import annotations

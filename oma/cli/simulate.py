@@ -1,12 +1,14 @@
-"""``oma simulate SCENARIO --passage N --out sim.csv``: simulate one passage of a scenario.
+"""``oma simulate SCENARIO --passage N -o sim.csv``: simulate one passage of a scenario.
 
 The bridge comes from a ModalSet file given with ``--modes`` (JSON or HDF5
 written by ``ModalSet.save``), else from ``[bridge.beam]`` of the scenario, else
 from the modes identified from the ``[ambient]`` record (``oma.campaign``); the
 modes are interpolated along the span with ``[bridge] mass_per_length``.  The record is written in the
-format of SCENARIO.md (a ``time`` column, one column per sensor) with
+record exchange format (docs/records.md: a ``time`` column, one column per sensor) with
 :func:`oma.io.write`, sampled like the passage's measured record when it can be
-read (else ``--fs`` and ``--duration``).
+read (else ``--fs`` and ``--duration``).  The output is checked before any
+work (never the scenario, one of its records or the modes file) and written
+atomically.
 """
 
 from __future__ import annotations
@@ -22,8 +24,7 @@ __all__ = ["add_parser", "run", "bridge_from_scenario", "passage_model"]
 def add_parser(subparsers):
     p = subparsers.add_parser(
         "simulate", help="simulate one passage of a scenario and write the record",
-        description="Simulate passage N of a scenario file (see the scenario file format in the "
-                    "documentation) with the Newmark moving-load / vehicle-bridge simulator and "
+        description="Simulate passage N of a scenario file (docs/scenario.md) with the Newmark moving-load / vehicle-bridge simulator and "
                     "write the deck response at the sensors as a record file (time column + one "
                     "column per sensor).")
     p.add_argument("scenario", metavar="SCENARIO", help="scenario TOML file")
