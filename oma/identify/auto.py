@@ -95,7 +95,10 @@ def identify(record: Record, method: str = "ssi-cov", *, orders=range(2, 121, 2)
     n_block_rows, ref_channels
         State-space method options (see :func:`ssi_cov`); default block rows
         from the lowest frequency of interest (see above), raised when the
-        orders need more.
+        orders need more.  ``ref_channels='auto'`` (the default above 24
+        channels for SSI-cov and SSI-data) takes the 8 channels of highest
+        response (:func:`oma.identify.settings.select_ref_channels`), so that
+        the cost grows linearly with the channels.
     stabilization_options, selection_options : dict, optional
         Passed to :func:`stabilization` / :func:`select_modes`.
     progress : callable(done, total), optional
@@ -169,7 +172,7 @@ def _state_space(record, method, orders, freq_range, frequencies, n_block_rows, 
                  stabilization_options, selection_options, progress, decimation, band,
                  method_options):
     """The state-space path of :func:`run_identification` on a cleaned record."""
-    from .settings import block_rows_for
+    from .settings import AUTO_REFS_ABOVE, block_rows_for, select_ref_channels
 
     orders_arr = check_orders(orders)
     if decimation == "auto" and freq_range is None:
@@ -186,6 +189,12 @@ def _state_space(record, method, orders, freq_range, frequencies, n_block_rows, 
     else:
         rec = record
     opts = dict(method_options)
+    refs_rule = "given" if ref_channels is not None else "all channels"
+    if isinstance(ref_channels, str) and ref_channels == "auto" or (
+            ref_channels is None and method != "era" and rec.n_channels > AUTO_REFS_ABOVE):
+        ref_channels = select_ref_channels(rec)
+        refs_rule = (f"the {len(ref_channels)} channels of highest response "
+                     f"({rec.n_channels} channels)")
     rows_rule = "given"
     if n_block_rows is None:
         if freq_range is not None and freq_range[0] > 0:
@@ -216,7 +225,9 @@ def _state_space(record, method, orders, freq_range, frequencies, n_block_rows, 
         modes = _with_uncertainty(rec, modes, n_block_rows, ref_channels,
                                   poles.meta.get("orders_used", orders_arr.tolist()))
     extra = {"decimation": int(q), "decimation_rule": q_rule, "fs_used": rec.fs,
-             "n_block_rows": int(n_block_rows), "block_rows_rule": rows_rule}
+             "n_block_rows": int(n_block_rows), "block_rows_rule": rows_rule,
+             "ref_channels": None if ref_channels is None else list(ref_channels),
+             "ref_channels_rule": refs_rule}
     return modes, stab, q, extra
 
 

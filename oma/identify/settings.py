@@ -9,6 +9,8 @@
   its lowest spectral peak, from the channel-normalised average PSD.
 - :func:`block_rows_for`: block rows from the lowest frequency of interest and
   the sampling rate, raised when the model orders need more.
+- :func:`select_ref_channels`: reference channels for many channels (the
+  highest responses).
 """
 
 from __future__ import annotations
@@ -18,7 +20,8 @@ import numpy as np
 from ..core import Record
 from ._common import default_block_rows
 
-__all__ = ["clean_record", "record_band", "block_rows_for", "find_spikes", "clipped_level"]
+__all__ = ["clean_record", "record_band", "block_rows_for", "find_spikes", "clipped_level",
+           "select_ref_channels"]
 
 #: robust z-score (|x - median| / (1.4826 MAD)) above which a sample is a spike candidate
 SPIKE_Z = 15.0
@@ -181,7 +184,8 @@ def record_band(record: Record) -> dict:
     n = data.shape[1]
     nper = int(min(8192, 2 ** np.floor(np.log2(max(n // 8, 64)))))
     nper = min(nper, n)
-    f, p = welch(data, fs=record.fs, nperseg=nper, axis=1)
+    data = data - data.mean(axis=1, keepdims=True)
+    f, p = welch(data, fs=record.fs, nperseg=nper, axis=1, detrend=False)
     tot = p.sum(axis=1, keepdims=True)
     p = p / np.where(tot > 0, tot, 1.0)
     a = p.mean(axis=0)
@@ -199,6 +203,35 @@ def record_band(record: Record) -> dict:
     pk = pk[(f[pk] > lo_line) & (la[pk] >= la[f > lo_line].max() - 30.0)] if pk.size else pk
     return {"f_low_peak": float(f[pk[0]]) if pk.size else None, "f_high": f_high,
             "nperseg": nper}
+
+
+#: above this many channels identify picks reference channels itself
+AUTO_REFS_ABOVE = 24
+#: how many it picks
+AUTO_REFS = 8
+
+
+def select_ref_channels(record: Record, n: int = AUTO_REFS) -> list[str]:
+    """The ``n`` channels with the highest response (standard deviation), in record order.
+
+    The references are the columns of the Hankel matrix: with a fixed number
+    of them the decomposition grows linearly with the number of channels (its
+    rows) instead of with its square.  Channels of one unit are compared; with
+    mixed units each unit keeps at least one reference.
+    """
+    std = np.asarray(record.data, dtype=float).std(axis=1)
+    units = list(record.units)
+    order = list(np.argsort(-std, kind="stable"))
+    pick = []
+    for u in dict.fromkeys(units):            # one per unit first
+        best = next(k for k in order if units[k] == u)
+        pick.append(best)
+    for k in order:
+        if len(pick) >= n:
+            break
+        if k not in pick:
+            pick.append(k)
+    return [record.channels[k] for k in sorted(pick[:max(n, len(set(units)))])]
 
 
 def block_rows_for(fs: float, f_low: float | None, max_order: int, n_refs: int,

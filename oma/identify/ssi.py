@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import qr, solve_triangular
 
-from .._validation import check_positive_int
+from .._validation import check_option, check_positive_int
 from ..core import PoleSet, Record
 from ..signal._kernels import block_hankel_from_lags, data_hankel_block
 from ..signal.correlation import Correlation, correlation, resolve_ref_channels
@@ -109,6 +109,62 @@ def _poles_of_subspace(h: np.ndarray, what: str, orders, i: int, n_ch: int, fs: 
         note = "; ".join(t for t in (note, note2) if t)
     out = poles_of_realisations(realise, orders, fs, progress=progress)
     return (s,) + tuple(out) + (orders, note, discarded)
+
+
+def _projection_by_gram(y: np.ndarray, rows: np.ndarray, i: int, n_cols: int):
+    """``L21`` of the LQ decomposition of SSI-data's data Hankel matrix, without forming it.
+
+    H stacks the past rows ``y_ref[t + a]`` (a < i) over the future rows
+    ``y[t + i + a]`` (a < i), t = 0 .. J - 1 (J = n_cols).  With
+    ``H H^T / J = L L^T``, ``L11 = chol(G_pp)`` and ``L21 = G_fp L11^-T``: only
+    the past-past and future-past blocks of the Gram matrix are needed.  With
+    ``P(o1, o2) = sum_t y_ref[t + o1] y[t + o2]^T`` (r x l) the first block row
+    costs 2i lagged products over the record, and ``P(o1 + 1, o2 + 1) = P(o1, o2)
+    - y_ref[o1] y[o2]^T + y_ref[o1 + J] y[o2 + J]^T`` gives the others by running
+    sums along each block diagonal.  Cost ~ 2i r l J: linear in the channels.
+
+    Returns ``L21`` (i l x i r), or None when ``G_pp`` is not numerically
+    positive definite.
+    """
+    from scipy.linalg import LinAlgError, cholesky, solve_triangular
+
+    l_ = y.shape[0]
+    r_ = rows.size
+    n_off = 2 * i
+    j = n_cols
+    yr = y[rows]
+    first = np.empty((n_off, r_, l_))
+    base = yr[:, :j]
+    for o in range(n_off):
+        first[o] = base @ y[:, o:o + j].T
+    g_pp = np.empty((i * r_, i * r_))
+    g_fp = np.empty((i * l_, i * r_))
+    head_r, head = yr[:, :n_off].T, y[:, :n_off].T
+    tail_r, tail = yr[:, j:j + n_off].T, y[:, j:j + n_off].T
+    for d in range(n_off):
+        m = min(i, n_off - d)             # o1 = 0 .. m - 1 (past offsets only)
+        if m <= 0:
+            continue
+        upd = (np.einsum("si,sj->sij", tail_r[:m - 1], tail[d:d + m - 1])
+               - np.einsum("si,sj->sij", head_r[:m - 1], head[d:d + m - 1]))
+        blocks = np.concatenate([first[d][None], first[d][None] + np.cumsum(upd, axis=0)])
+        for o1 in range(m):
+            o2 = o1 + d
+            p = blocks[o1]                                   # P(o1, o2), r x l
+            if o2 < i:                                       # past-past
+                pp = p[:, rows]
+                g_pp[o1 * r_:(o1 + 1) * r_, o2 * r_:(o2 + 1) * r_] = pp
+                g_pp[o2 * r_:(o2 + 1) * r_, o1 * r_:(o1 + 1) * r_] = pp.T
+            else:                                            # future-past
+                f = o2 - i
+                g_fp[f * l_:(f + 1) * l_, o1 * r_:(o1 + 1) * r_] = p.T
+    g_pp /= j
+    g_fp /= j
+    try:
+        l11 = cholesky(g_pp, lower=True, check_finite=False)
+    except LinAlgError:
+        return None
+    return solve_triangular(l11, g_fp.T, lower=True, check_finite=False).T
 
 
 def _prepare_corr(record, max_lag, ref_channels):
@@ -212,7 +268,7 @@ def ssi_cov(record: Record | Correlation, *, n_block_rows: int | None = None,
 @single_blas_thread()
 def ssi_data(record: Record, *, n_block_rows: int | None = None, orders=range(2, 121, 2),
              ref_channels=None, progress=None, chunk_columns: int = 8192,
-             svd: str = "auto") -> PoleSet:
+             svd: str = "auto", algorithm: str = "gram") -> PoleSet:
     """Data-driven stochastic subspace identification (projection by LQ decomposition).
 
     Parameters
@@ -231,6 +287,16 @@ def ssi_data(record: Record, *, n_block_rows: int | None = None, orders=range(2,
         (tall-skinny QR), so the Hankel matrix is never held whole.
     svd : {'auto', 'full', 'truncated'}
         As :func:`ssi_cov`.
+    algorithm : {'gram', 'qr'}
+        How the block ``L21`` of the LQ decomposition ``H = L Q^T`` of the
+        data Hankel matrix H is found.  'gram' (default): from the Cholesky
+        factor of the past-past block of ``H H^T`` and its future-past block,
+        both built from 2i lagged products of the record and running sums
+        (never H itself; linear in the channels, about as fast as SSI-cov).  'qr': a tall-skinny QR of H^T accumulated over blocks of
+        ``chunk_columns`` columns.  Both give the same L up to the signs of its
+        columns, hence the same poles (to rounding; the Gram form squares the
+        condition number, so 'qr' is the reference for nearly rank-deficient
+        data, and 'gram' falls back to it when the Cholesky fails).
 
     Returns
     -------
@@ -252,14 +318,17 @@ def ssi_data(record: Record, *, n_block_rows: int | None = None, orders=range(2,
                          f"{n_ch} channels ({n_refs} references) needs at least "
                          f"{2 * width + 2 * i - 1}; use a longer record, fewer block rows or "
                          "lower orders")
+    check_option(algorithm, ("gram", "qr"), "algorithm")
     y = np.ascontiguousarray(record.data - record.data.mean(axis=1, keepdims=True))
-    r_fac = np.zeros((0, width))
-    for start in range(0, n_cols, chunk_columns):
-        m = min(chunk_columns, n_cols - start)
-        blk = data_hankel_block(y, rows, i, i, start, m)
-        r_fac = qr(np.vstack([r_fac, blk]), mode="r", check_finite=False)[0][:width]
-    l_fac = r_fac.T / np.sqrt(n_cols)
-    l21 = l_fac[i * n_refs:, :i * n_refs]
+    l21 = _projection_by_gram(y, rows, i, n_cols) if algorithm == "gram" else None
+    if l21 is None:           # 'qr', or a Gram matrix that is not positive definite
+        r_fac = np.zeros((0, width))
+        for start in range(0, n_cols, chunk_columns):
+            m = min(chunk_columns, n_cols - start)
+            blk = data_hankel_block(y, rows, i, i, start, m)
+            r_fac = qr(np.vstack([r_fac, blk]), mode="r", check_finite=False)[0][:width]
+        l_fac = r_fac.T / np.sqrt(n_cols)
+        l21 = l_fac[i * n_refs:, :i * n_refs]
     s, lam, shapes, ords, ind, used, note, disc = _poles_of_subspace(
         l21, "projection matrix", orders, i, n_ch, record.fs, progress, svd)
     meta = {"n_block_rows": i, "ref_channels": [record.channels[k] for k in rows],

@@ -30,6 +30,7 @@ from ..core import ModalSet, Record
 from ..signal._kernels import block_hankel_from_lags
 from ..signal.correlation import correlation, resolve_ref_channels
 from ._blas import single_blas_thread
+from .ssi import _leading_svd
 
 __all__ = ["jackknife_modes", "JACKKNIFE_SEGMENTS"]
 
@@ -113,8 +114,7 @@ def jackknife_modes(record: Record, modes: ModalSet, *, n_block_rows: int, ref_c
     for j in range(k):
         r = (s_tot - sums[j]) / (c_tot - counts[j])[:, None, None]
         h = block_hankel_from_lags(np.ascontiguousarray(r), i, i, 1)
-        u, _, _ = np.linalg.svd(h, full_matrices=False)
-        u = u[:, :n_max]
+        u = _leading_svd(h, n_max + 10)[0][:, :n_max]
         q_, r_ = qr(u[:-n_ch], mode="economic")
         mm = q_.T @ u[n_ch:]
         for o in sorted(set(mode_orders)):
