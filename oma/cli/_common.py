@@ -29,7 +29,6 @@ import logging
 import re
 import sys
 import time
-import warnings
 from contextlib import contextmanager
 
 __all__ = ["Progress", "HelpFormatter", "CONVENTION", "add_out", "add_json", "add_report",
@@ -405,39 +404,67 @@ class _Prefix(logging.Formatter):
         return f"{command_name()}: {msg}"
 
 
+_WARNING_LINE = re.compile(r"^(?P<file>.*?):(?P<line>\d+): (?P<cat>\w+): (?P<msg>.*)$", re.S)
+
+
+class _WarningFormat(logging.Formatter):
+    """``oma <command>: warning: <message>`` (with category and origin when verbose)."""
+
+    def __init__(self, verbose: int):
+        super().__init__()
+        self.verbose = verbose
+
+    def format(self, record):
+        text = record.getMessage().rstrip("\n")
+        m = _WARNING_LINE.match(text)
+        if m is None:
+            return f"{command_name()}: warning: {text}"
+        lines = m.group("msg").split("\n")
+        while len(lines) > 1 and lines[-1].startswith("  "):
+            lines.pop()  # the source line warnings.formatwarning appends
+        msg = "\n".join(lines)
+        if self.verbose:
+            return (f"{command_name()}: warning: {m.group('cat')}: {msg} "
+                    f"({m.group('file')}:{m.group('line')})")
+        return f"{command_name()}: warning: {msg}"
+
+
 @contextmanager
 def cli_logging(command: str | None, *, quiet: bool = False, verbose: int = 0):
     """Route the command's messages and Python warnings to stderr for one command run.
 
-    Installs a stderr handler on the ``oma.cli`` logger (level WARNING with
-    ``quiet`` hidden notes, INFO by default, DEBUG with ``-v``), and shows
-    warnings as one line ``oma <command>: warning: <message>`` (with their
-    category and origin only with ``-v``; none with ``-q``), like
-    :func:`logging.captureWarnings`.  Everything is restored on exit; this is
-    for the command-line entry point only, never for library code.
+    Installs a stderr handler on the ``oma.cli`` logger (errors only with
+    ``quiet``, INFO by default, DEBUG with ``-v``) and routes warnings through
+    :func:`logging.captureWarnings` to the ``py.warnings`` logger, shown as one
+    line ``oma <command>: warning: <message>`` (with the category and origin
+    only with ``-v``; none with ``-q``).  Everything is restored on exit
+    (capturing stays on only if it was on before).  For the command-line entry
+    point only, never for library code.
     """
     log = _logger()
+    pyw = logging.getLogger("py.warnings")
     handler = logging.StreamHandler(sys.stderr)
     handler.setFormatter(_Prefix())
-    old = (log.level, log.propagate, _state["command"], warnings.showwarning)
+    whandler = logging.StreamHandler(sys.stderr)
+    whandler.setFormatter(_WarningFormat(verbose))
+    old = (log.level, log.propagate, _state["command"], pyw.level, pyw.propagate)
+    was_capturing = getattr(logging, "_warnings_showwarning", None) is not None
     _state["command"] = command
     log.addHandler(handler)
     log.propagate = False
     log.setLevel(logging.ERROR if quiet else (logging.DEBUG if verbose else logging.INFO))
-
-    def showwarning(message, category, filename, lineno, file=None, line=None):
-        if quiet:
-            return
-        if verbose:
-            log.warning("warning: %s: %s (%s:%s)", category.__name__, message, filename, lineno)
-        else:
-            log.warning("warning: %s", message)
-
-    warnings.showwarning = showwarning
+    pyw.addHandler(whandler)
+    pyw.propagate = False
+    pyw.setLevel(logging.ERROR if quiet else logging.WARNING)
+    logging.captureWarnings(True)
     try:
         yield log
     finally:
-        warnings.showwarning = old[3]
+        if not was_capturing:
+            logging.captureWarnings(False)
+        pyw.removeHandler(whandler)
+        pyw.setLevel(old[3])
+        pyw.propagate = old[4]
         log.removeHandler(handler)
         log.setLevel(old[0])
         log.propagate = old[1]
