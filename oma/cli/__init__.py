@@ -66,9 +66,16 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         try:
             mod = importlib.import_module(f".{module}", __name__)
         except ModuleNotFoundError as exc:
-            if exc.name != f"{__name__}.{module}":
+            if exc.name != f"{__name__}.{module}" and only is not None:
                 raise
             continue  # command not built yet
+        except Exception as exc:
+            if only is not None:
+                raise
+            # listing every command: one that cannot be imported must not hide the others
+            print(f"oma: note: the command {name!r} is unavailable ({type(exc).__name__}: "
+                  f"{exc})", file=sys.stderr)
+            continue
         p = mod.add_parser(sub)
         p.formatter_class = HelpFormatter  # defaults shown, no ``backticks``
         p.set_defaults(_run=mod.run)
