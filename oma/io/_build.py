@@ -23,7 +23,7 @@ from ..core.record import Record
 from ..core.units import canonical_unit, normalise_unit, to_si
 from ._errors import QualityWarning, ReadError
 
-__all__ = ["Raw", "finish", "COMMON_OPTIONS", "unit_alias"]
+__all__ = ["Raw", "finish", "COMMON_OPTIONS", "unit_alias", "rows_array"]
 
 #: options every reader accepts (see :func:`oma.io.read`)
 COMMON_OPTIONS = ("fs", "channels", "units", "sensitivity", "layout", "resample", "fill_gaps", "t0")
@@ -43,6 +43,15 @@ def unit_alias(unit):
         return canonical_unit(u)
     except ValueError:
         return u
+
+
+def rows_array(arr) -> np.ndarray:
+    """``arr`` as a C-contiguous float64 (n_channels, n_samples) array for :class:`Raw`.
+
+    No copy when it is one already; :func:`finish` then builds the Record on it
+    without another copy.
+    """
+    return np.ascontiguousarray(arr, dtype=np.float64)
 
 
 @dataclass

@@ -47,7 +47,7 @@ import json
 
 import numpy as np
 
-from ._build import Raw, finish
+from ._build import Raw, finish, rows_array as _rows
 from ._errors import ReadError
 from ._limits import check_size, resolve_max_bytes
 
@@ -296,7 +296,7 @@ def read_hdf5(path, *, dataset=None, allow_external=False, max_bytes=None, **com
         units = _strings(ds.attrs["units"]) if "units" in ds.attrs else None
         if units is not None and len(units) != len(names):
             units = units * len(names) if len(units) == 1 else None
-        raw = Raw(path=str(path), columns=list(arr), names=names, units=units,
+        raw = Raw(path=str(path), columns=_rows(arr), names=names, units=units,
                   fs=_find_fs(ds, ds.parent, f), meta={"dataset": dataset})
     return finish(raw, fmt="hdf5", **common)
 
@@ -334,7 +334,7 @@ def _read_oma(f, ds, path) -> Raw:
     if fs is not None:
         fs = np.asarray(fs).reshape(-1)
         fs = float(fs[0]) if fs.size and fs.dtype.kind in "fiu" else float("nan")
-    return Raw(path=str(path), columns=list(arr), names=names, units=units, fs=fs, t0=t0,
+    return Raw(path=str(path), columns=_rows(arr), names=names, units=units, fs=fs, t0=t0,
                positions=pos, directions=dirs)
 
 

@@ -24,7 +24,7 @@ import datetime as _dt
 
 import numpy as np
 
-from ._build import Raw, finish
+from ._build import Raw, finish, rows_array as _rows
 from ._errors import ReadError
 from ._limits import check_size, resolve_max_bytes
 
@@ -160,7 +160,7 @@ def read_mat(path, *, variable=None, allow_external=False, max_bytes=None, **com
     arr = _orient(v, names)
     if names is None or len(names) != arr.shape[0]:
         names = [f"ch{i}" for i in range(arr.shape[0])]
-    raw = Raw(path=str(path), columns=list(arr), names=names, fs=fs, meta={"variable": variable})
+    raw = Raw(path=str(path), columns=_rows(arr), names=names, fs=fs, meta={"variable": variable})
     return finish(raw, fmt="mat", **common)
 
 
@@ -185,7 +185,7 @@ def _oma_raw(m, path) -> Raw:
             t0 = _scalar(m["t0"])
     if pos is not None and pos.size == 3 * n:
         pos = pos.reshape(n, 3)
-    return Raw(path=str(path), columns=list(data), names=names, units=units, fs=_scalar(m["fs"]),
+    return Raw(path=str(path), columns=_rows(data), names=names, units=units, fs=_scalar(m["fs"]),
                t0=t0, positions=pos, directions=dirs)
 
 
@@ -231,7 +231,7 @@ def _read_v73(path, variable, common, allow_external=False, limit=None):
             raise ReadError(f"variable {variable!r} is not a numeric 1-D or 2-D array", path)
         check_dataset(d, allow_external=allow_external, max_bytes=limit, path=path)
         arr = _orient(d[()], None)
-    raw = Raw(path=str(path), columns=list(arr), names=[f"ch{i}" for i in range(arr.shape[0])],
+    raw = Raw(path=str(path), columns=_rows(arr), names=[f"ch{i}" for i in range(arr.shape[0])],
               fs=fs, meta={"variable": variable, "mat_version": "7.3"})
     return finish(raw, fmt="mat", **common)
 

@@ -679,15 +679,22 @@ class _Columns:
 
     Sized from an estimate of the number of rows (grown by 25 % when it is short),
     then compacted in place: the record's array is a view of the buffer, never a
-    second copy of the data.
+    second copy of the data.  Without an estimate (a stream of unknown size) the
+    chunks are kept and joined at the end (about twice the data at the peak).
     """
 
     def __init__(self, n_channels: int, rows_hint: int | None, with_time: bool):
         self.m = n_channels
-        self.cap = max(int(rows_hint or 0), 1 << 16)
+        self.n = 0
+        self.chunks = None
+        if rows_hint is None:  # size unknown (a stream): keep the chunks, join them at the end
+            self.chunks, self.tchunks = [], []
+            self.cap, self.buf, self.time = 0, None, None
+            self.with_time = with_time
+            return
+        self.cap = max(int(rows_hint), 1 << 16)
         self.buf = np.empty(self.m * self.cap)
         self.time = np.empty(self.cap) if with_time else None
-        self.n = 0
 
     def _grow(self, need: int) -> None:
         cap = max(int(self.cap * 1.25), need)
@@ -703,6 +710,12 @@ class _Columns:
 
     def add(self, block: np.ndarray, t: np.ndarray | None) -> None:
         k = block.shape[0]
+        if self.chunks is not None:
+            self.chunks.append(np.ascontiguousarray(block.T))
+            if t is not None:
+                self.tchunks.append(np.asarray(t, dtype=np.float64))
+            self.n += k
+            return
         if self.n + k > self.cap:
             self._grow(self.n + k)
         a = self.n
@@ -714,6 +727,19 @@ class _Columns:
 
     def result(self):
         n = self.n
+        if self.chunks is not None:
+            data = np.empty((self.m, n))
+            a = 0
+            while self.chunks:
+                c = self.chunks.pop(0)
+                data[:, a:a + c.shape[1]] = c
+                a += c.shape[1]
+                del c
+            time = None
+            if self.with_time:
+                time = np.concatenate(self.tchunks) if self.tchunks else np.zeros(0)
+                self.tchunks = []
+            return data, time
         for i in range(1, self.m):  # compact: channel i moves from i*cap to i*n
             np.copyto(self.buf[i * n:(i + 1) * n], self.buf[i * self.cap:i * self.cap + n])
         data = self.buf[:self.m * n].reshape(self.m, n)
@@ -1072,7 +1098,17 @@ def read_zip(path, *, member=None, max_bytes=None, **options):
 def read_gz(path, *, max_bytes=None, **options):
     """Read a gzipped text record (``record.csv.gz``), streamed within the read limit."""
     limit = resolve_max_bytes(max_bytes)
-    src = _Source(lambda: gzip.open(path, "rb"), path, limit, "the gzip stream")
+    isize = None
+    with open(path, "rb") as fh:  # the size the (last) member declares, mod 2**32
+        fh.seek(0, 2)
+        if fh.tell() >= 18:
+            fh.seek(-4, 2)
+            isize = int.from_bytes(fh.read(4), "little")
+    if isize is not None and isize > limit:
+        raise ReadError(f"the gzip stream declares {human(isize)} ({isize} bytes) once inflated, "
+                        f"more than the read limit: {limit_text(limit)}", path)
+    src = _Source(lambda: gzip.open(path, "rb"), path, limit, "the gzip stream",
+                  size=isize or None)
     try:
         magic = _peek(src)
     except ReadError:

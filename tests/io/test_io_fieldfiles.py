@@ -156,6 +156,12 @@ def test_gzip_bomb_refused_with_the_limit(tmp_path):
     p = tmp_path / "b.csv.gz"
     p.write_bytes(_gzip_bomb(64 << 20))  # 64 MiB of rows
     assert p.stat().st_size < 1 << 20
+    with pytest.raises(ReadError, match=r"the gzip stream declares 64 MiB .* once inflated, more "
+                                        r"than the read limit.*limit is 8 MiB"):
+        read(p, max_bytes="8M")
+    data = bytearray(p.read_bytes())
+    data[-4:] = (100).to_bytes(4, "little")  # a lying size field: the stream is still cut
+    p.write_bytes(bytes(data))
     with pytest.raises(ReadError, match=r"the gzip stream inflates to more than the read limit .*"
                                         r"limit is 8 MiB"):
         read(p, max_bytes="8M")
