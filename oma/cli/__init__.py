@@ -125,7 +125,12 @@ def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     first = next((a for a in argv if not a.startswith("-")), None)
     only = first if (first in COMMANDS and argv and argv[0] == first) else None
-    parser = build_parser(only)
+    try:
+        parser = build_parser(only)
+    except ImportError as exc:  # a command module needs a package that is missing
+        print(f"oma {only or ''}: error: {_missing_dependency(exc)}".replace("oma : ", "oma: "),
+              file=sys.stderr)
+        return 2
     if not argv:
         parser.print_usage(sys.stderr)
         print("oma: error: give a command (oma --help lists them)", file=sys.stderr)
