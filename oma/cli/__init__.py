@@ -127,6 +127,8 @@ def main(argv=None) -> int:
     only = first if (first in COMMANDS and argv and argv[0] == first) else None
     try:
         parser = build_parser(only)
+        if only is not None and not _option_strings(parser, only):
+            parser = build_parser()  # that command is not built: list the others
     except ImportError as exc:  # a command module needs a package that is missing
         print(f"oma {only or ''}: error: {_missing_dependency(exc)}".replace("oma : ", "oma: "),
               file=sys.stderr)
