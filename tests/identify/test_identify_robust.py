@@ -122,3 +122,20 @@ def test_requested_frequencies_never_share_a_pole(clean):
     assert np.sum(np.abs(ms.frequency_hz - 4.0) < 0.02) == 1
     assert np.sum(np.abs(ms.frequency_hz - 11.68) < 0.05) == 1
     assert ms.n_modes >= 2
+
+
+def test_oversampled_record_is_decimated_to_its_band():
+    """A 200 Hz record with nothing above 40 Hz (a logger's anti-alias filter): the default
+    orders work (before: 'exceed the numerical rank 95 ... use orders up to 94' and no mode
+    at lower orders); the record is decimated to the band that holds energy."""
+    from scipy.signal import butter, sosfiltfilt
+
+    y, truth = chain5(fs=200.0, duration=300.0, seed=9)
+    sos = butter(8, 40.0, fs=200.0, output="sos")
+    y = sosfiltfilt(sos, y, axis=1)
+    rec = Record(y, fs=200.0, channels=truth.channels)
+    ms = identify(rec)
+    assert ms.meta["settings"]["decimation"] >= 2
+    sure = ms.certain()
+    assert sure.n_modes == 5, ms
+    assert np.allclose(sure.frequency_hz, truth.frequency_hz, rtol=2e-3)
