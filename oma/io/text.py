@@ -27,7 +27,7 @@ What the reader understands
 - the time column: a first column named ``time``, ``t``, ``time_s``,
   ``timestamp`` ..., or, header or not, a first column whose values increase
   uniformly (a logger's time ramp); ``time_column=`` names it (by name or
-  0-based index) and ``time_column=False`` says there is none.  Its unit comes
+  0-based index) and ``time_column=False`` (or ``'none'``) says there is none.  Its unit comes
   from the header (``time [ms]``; s, ms, us, min, h) or ``time_unit=``; without a
   unit it is seconds, and a rate below 1 Hz from a column without a unit is
   refused (it is likely in ms).  ISO date-time strings give ``t0`` and seconds
@@ -394,6 +394,9 @@ def _analyse(rows: list[str], lines: list[int], meta_kv: dict, path, *, delimite
                     if rate is None or math.isclose(1.0 / (step * f), float(rate), rel_tol=0.02):
                         spec.tcol, spec.time_guessed = 0, True
                         spec.resolution = res
+    elif isinstance(time_column, str) and time_column not in names and \
+            time_column.strip().lower() in ("none", "false", "no"):
+        pass  # the command line's '--time-column none': no time column
     elif time_column is not False:
         tc = time_column
         if isinstance(tc, str) and tc not in names and tc.strip().lstrip("-").isdigit():

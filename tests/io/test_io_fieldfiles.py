@@ -62,6 +62,8 @@ def test_time_column_option_index_zero_and_false(tmp_path):
     assert rec.channels == ("b",) and rec.fs == pytest.approx(100.0)
     rec = read(p, time_column=False, fs=10.0)
     assert rec.channels == ("a", "b")
+    assert read(p, time_column="none", fs=10.0).channels == ("a", "b")
+    assert read(p, time_column="0").channels == ("b",)
     with pytest.raises(ReadError, match=r"time_column=5 is not a column index: the file has 2 "
                                         r"columns \['a', 'b'\]"):
         read(p, time_column=5)
@@ -299,3 +301,13 @@ def test_headerless_export_named_with_channels_and_units(tmp_path):
     assert rec.channels == ("deck_z", "pier_y")
     np.testing.assert_allclose(rec.channel("pier_y"), y * 9.80665, rtol=1e-6, atol=1e-12)
     assert read(p, channels=["ch1"]).channels == ("ch1",)   # selection still works
+
+
+def test_guessed_time_column_that_breaks_later_says_how_to_undo(tmp_path):
+    vals = list(np.arange(300) * 0.01) + list(3.0 + np.arange(100) * 0.05)
+    body = "\n".join(f"{float(v)!r},{i % 7}" for i, v in enumerate(vals))
+    p = _write(tmp_path, "pos,A1\n" + body + "\n")
+    with pytest.raises(ReadError, match=r"not uniform.*taken as the time column because its first "
+                                        r"values increase uniformly; pass time_column=False"):
+        read(p)
+    assert read(p, time_column=False, fs=100.0).channels == ("pos", "A1")
