@@ -10,7 +10,7 @@ CELLS = [
 
 The Heritage Court Tower (Vancouver) was measured in **four setups** of 6-8
 accelerometers at 40 Hz, with two reference sensors present in every setup
-(`../../shared/realdata/htc_heritage_court_tower`).  We identify each setup with
+(the real-data folder `realdata/htc_heritage_court_tower` next to the repository).  We identify each setup with
 SSI-cov (stabilisation diagram, automatic mode selection), cross-check with ERA and
 EFDD, and merge the four setups into one ModalSet on the references.
 
@@ -77,6 +77,20 @@ complexity (MPC 1 and MPD 0 for a real, normal mode):"""),
     ("code", """for f, sf, z, n, c, d in zip(modes0.frequency_hz, modes0.frequency_std, modes0.damping_ratio,
                              modes0.n_poles, mpc(modes0.shapes), mpd(modes0.shapes)):
     print(f"{f:7.3f} Hz +- {sf:.4f}   zeta {100 * z:5.2f} %   {n:3d} poles   MPC {c:.3f}  MPD {d:4.1f} deg")"""),
+    ("md", """## Results that do not hang on the settings
+
+`identify` takes its settings from the record (block rows from the lowest
+spectral peak, orders cut to what the data allow, bad channels and spikes left
+out) and gives each mode a standard deviation (a jackknife over 8 record
+segments plus the spread over model orders) and a quality class.  The same
+setup at orders 2:60, 2:120 and 2:200:"""),
+    ("code", """for top in (60, 120, 200):
+    ms = identify(rec0, orders=range(2, top + 1, 2))
+    print(f"orders 2:{top}  block rows {ms.meta['settings']['n_block_rows']}")
+    for f, sf, z, sz, q in zip(ms.frequency_hz, ms.frequency_std, ms.damping_ratio,
+                               ms.damping_std, ms.quality):
+        if f < 7:
+            print(f"   {f:7.4f} +- {sf:.4f} Hz   zeta {100 * z:4.2f} +- {100 * sz:4.2f} %   {q}")"""),
     ("md", """## The same setup by ERA and EFDD
 
 ERA works from the same NExT correlations, EFDD from the singular values of the
