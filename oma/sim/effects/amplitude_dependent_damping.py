@@ -62,7 +62,7 @@ class AmplitudeDependentDamping(Effect):
             text = "no growth of damping with amplitude (coefficient 0)"
         else:
             text = (f"the damping ratio grows by {c:.4f} per m/s^2 of modal acceleration "
-                    f"({100 * c:.2f} % more damping at 1 m/s^2)")
+                    f"(+{100 * c:.2f} percentage points of damping ratio at 1 m/s^2)")
         if abs(s - 1) >= 5e-4:
             text += f", with the small-amplitude damping x {s:.3f}"
         return text

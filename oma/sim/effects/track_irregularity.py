@@ -87,8 +87,10 @@ class TrackIrregularity(NeedsVehicles, Effect):
 
     def describe(self, params, model=None) -> str:
         s = self.as_dict(params)["scale"]
+        word = ("as rough as it" if abs(s - 1) < 5e-3 else
+                "rougher than it" if s > 1 else "smoother than it")
         return (f"a random rail profile {s:.2f} x the {self.kind.replace('_', ' ')} "
-                "interference spectrum (" + ("rougher" if s > 1 else "smoother") + " than it)")
+                f"interference spectrum ({word})")
 
     def evidence(self, comparison, context=None, params=None) -> str:
         share, ratio = _high_band_excess(comparison, "forced")
