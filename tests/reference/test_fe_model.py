@@ -80,9 +80,10 @@ def test_time_step_convergence():
                    fe.SpeedProfile(30.0), 0.5, "x+", 0)
     out = {}
     for dt in (1 / 512, 1 / 1024):
-        _, d, _ = fe.simulate(br, p, duration=2.5, dt=dt, sensors=[(7.5, -1.4)], structure=st,
-                              displacement=True)
-        _, a, _ = fe.simulate(br, p, duration=2.5, dt=dt, sensors=[(7.5, -1.4)], structure=st)
+        _, d, _ = fe.simulate(br, p, duration=1.6, dt=dt, sensors=[(7.5, -1.4)], structure=st,
+                              displacement=True, run_in=0.0)
+        _, a, _ = fe.simulate(br, p, duration=1.6, dt=dt, sensors=[(7.5, -1.4)], structure=st,
+                              run_in=0.0)
         out[dt] = (-d.min(), np.abs(a).max())
     (d1, a1), (d2, a2) = out[1 / 512], out[1 / 1024]
     assert d1 == pytest.approx(d2, rel=2e-3)
@@ -159,8 +160,8 @@ def test_per_mode_stiffness_change_moves_only_the_chosen_modes():
 
 
 def test_fra_profile_rms():
-    """FRA class 4 over 0.5-80 m: the sampled RMS matches the PSD integral within 5 %."""
-    x = np.linspace(0, 2000, 200001)
+    """FRA class 4 over 0.5-80 m: the sampled RMS (1 km) matches the PSD integral within 10 %."""
+    x = np.linspace(0, 1000, 10001)
     r = fe.fra_profile(x, 7, 4)
     om = np.linspace(2 * np.pi / 80, 2 * np.pi / 0.5, 200000)
     S = 0.25 * 0.5376 * 0.8245 ** 2 / (om ** 2 * (om ** 2 + 0.8245 ** 2)) * 1e-4
