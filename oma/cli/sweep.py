@@ -1,7 +1,8 @@
 """``oma sweep SCENARIO --train NAME --speeds 100:400:1 --plot sweep.png``: deck acceleration vs speed.
 
-Moving forces (the train's static axle loads) over the scenario's bridge
-(``[bridge.beam]`` or ``--modes``), the maximum acceleration at every sensor and
+Moving forces (the train's static axle loads, spread as the scenario's
+``[track]`` says) over the scenario's bridge (``[bridge.beam]``, ``--modes``,
+or the modes identified from ``[ambient]``), the maximum acceleration at every sensor and
 at midspan of every deck, for speeds in km/h given as ``start:stop:step``
 (inclusive) or a comma list.  The figure marks the resonance speeds ``f d / i``
 of the first mode for the train's regular spacing ``d`` and draws the 3.5 m/s^2
@@ -117,6 +118,15 @@ def _sweep_with_progress(sweep, bridge, train, speeds_ms, *, points, track_y, qu
         max_displacement=np.concatenate([p.max_displacement for p in parts], axis=0))
 
 
+def _load_spread(scenario):
+    """The scenario's ``[track]`` load spread (None when the scenario cannot say)."""
+    track = getattr(scenario, "track", None)
+    try:
+        return None if track is None else track.load_spread()
+    except Exception:  # pragma: no cover - an older scenario model
+        return None
+
+
 def run(args) -> int:
     from ..scenario import load_scenario
 
@@ -139,16 +149,25 @@ def run(args) -> int:
         if s.direction in (None, "z") and np.isfinite(s.position[0]):
             y = s.position[1] if np.isfinite(s.position[1]) else scenario.bridge.deck(s.deck).y
             points.append((s.name, float(s.position[0]), float(y)))
-    say(f"train {train.name!r}: {speeds.size} speeds, {bridge.n_modes} modes")
-    res = _sweep_with_progress(sweep, bridge, train, speeds / 3.6, points=points, track_y=deck.y,
-                               quiet=args.quiet)
+    spread = _load_spread(scenario)
+    try:  # the simulator reports the progress of long sweeps itself
+        res = sweep(bridge, train, speeds / 3.6, points=points, track_y=deck.y,
+                    progress=None if args.quiet else say,
+                    **({} if spread is None else {"load_spread": spread}))
+    except TypeError as exc:
+        if "progress" not in str(exc) and "load_spread" not in str(exc):
+            raise
+        res = _sweep_with_progress(sweep, bridge, train, speeds / 3.6, points=points,
+                                   track_y=deck.y, quiet=args.quiet)
     peak = res.peak_acceleration
     i = int(np.argmax(peak))
     out = human_stream(args)
     over = speeds[peak > args.limit]
-    print(f"train {train.name!r} on deck {deck.name}: {speeds.size} speeds {speeds[0]:g}-{speeds[-1]:g} "
-          f"km/h, {bridge.n_modes} modes; max deck acceleration {peak[i]:.3g} m/s^2 at "
-          f"{speeds[i]:g} km/h", file=out)
+    loads = getattr(scenario, "load_distribution", None)
+    print(f"train {train.name!r} on deck {deck.name}: {speeds.size} speeds "
+          f"{speeds[0]:g}-{speeds[-1]:g} km/h, {bridge.n_modes} modes"
+          + (f", {loads}" if loads else "")
+          + f"; max deck acceleration {peak[i]:.3g} m/s^2 at {speeds[i]:g} km/h", file=out)
     if over.size:
         print(f"above the {args.limit:g} m/s^2 limit at {over.size} speed(s), "
               f"{over.min():g}-{over.max():g} km/h", file=out)
