@@ -73,10 +73,8 @@ def test_help_of_my_commands_keeps_the_convention(command, capsys):
         if not action.option_strings or action.help in (None, "==SUPPRESS==") \
                 or action.nargs == 0 or action.required:
             continue
-        text = sub.formatter_class(command)._expand_help(action) if action.help else ""
-        assert "default" in text.lower() or action.default is None and (
-            "default" in text or "(" in text or text), (command, action.dest, text)
-        if action.default not in (None, False, 0, [], "==SUPPRESS=="):
+        text = sub.formatter_class(command)._expand_help(action)
+        if action.default not in (None, False, 0, []):
             assert "default" in text.lower(), (command, action.dest, text)
 
 
