@@ -60,10 +60,24 @@ def default_block_rows(max_order: int, n_refs: int, n_channels: int) -> int:
 
 
 def lags_needed(method: str, orders, n_channels: int, n_refs: int,
-                n_block_rows: int | None = None) -> tuple[int, int]:
-    """(max_lag, n_block_rows) the correlation must hold for ``ssi-cov`` or ``era`` defaults."""
+                n_block_rows: int | None = None, *, fs: float | None = None,
+                f_low: float | None = None, n_samples: int | None = None) -> tuple[int, int]:
+    """(max_lag, n_block_rows) the correlation must hold for ``ssi-cov`` or ``era``.
+
+    With ``fs``, ``f_low`` (the lowest frequency of interest, Hz, e.g. 0.8 x the
+    lowest peak of :func:`oma.identify.settings.record_band` on a first chunk)
+    and ``n_samples``, the block rows are those :func:`oma.identify.identify`
+    chooses (:func:`oma.identify.settings.block_rows_for`), so that a streamed
+    record gives the same poles as the same record in memory; else the
+    method's default for the orders.
+    """
     orders = check_orders(orders)
     n_max = int(orders[-1])
+    if n_block_rows is None and fs is not None and f_low is not None and n_samples is not None:
+        from .settings import block_rows_for
+
+        n_block_rows = block_rows_for(fs, f_low, n_max, n_refs if method == "ssi-cov"
+                                      else n_channels, n_channels, n_samples)[0]
     if method == "ssi-cov":
         i = n_block_rows or default_block_rows(n_max, n_refs, n_channels)
         return 2 * i - 1, i

@@ -170,7 +170,7 @@ def decimation_factor(fs: float, freq_range, decimation="auto") -> int:
 
 def _state_space(record, method, orders, freq_range, frequencies, n_block_rows, ref_channels,
                  stabilization_options, selection_options, progress, decimation, band,
-                 method_options):
+                 method_options, record_channels=()):
     """The state-space path of :func:`run_identification` on a cleaned record."""
     from .settings import AUTO_REFS_ABOVE, block_rows_for, select_ref_channels
 
@@ -190,6 +190,18 @@ def _state_space(record, method, orders, freq_range, frequencies, n_block_rows, 
         rec = record
     opts = dict(method_options)
     refs_rule = "given" if ref_channels is not None else "all channels"
+    if ref_channels is not None and not isinstance(ref_channels, str):
+        names = [c for c in ref_channels if isinstance(c, str)]
+        lost = [c for c in names if c not in rec.channels and c in record_channels]
+        if lost:
+            ref_channels = [c for c in ref_channels if c not in lost]
+            if not ref_channels:
+                raise ValueError(f"ref_channels={names}: every reference channel was left out "
+                                 "as unusable (see the warning); give other reference "
+                                 "channels or ref_channels=None")
+            warnings.warn(f"identify: reference channel(s) {lost} left out (unusable); "
+                          f"references used: {list(ref_channels)}", stacklevel=4)
+            refs_rule = "given, without the unusable ones"
     if isinstance(ref_channels, str) and ref_channels == "auto" or (
             ref_channels is None and method != "era" and rec.n_channels > AUTO_REFS_ABOVE):
         ref_channels = select_ref_channels(rec)
@@ -331,7 +343,7 @@ def run_identification(record: Record, method: str = "ssi-cov", *, orders=range(
         modes, stab, q, extra = _state_space(rec, method, orders, freq_range, frequencies,
                                              n_block_rows, ref_channels, stabilization_options,
                                              selection_options, progress, decimation, band,
-                                             method_options)
+                                             method_options, record.channels)
         extra["band"] = band
     if modes.n_modes == 0:
         raise ValueError(f"{method}: no stable physical mode found in {record.duration:g} s of "

@@ -139,3 +139,15 @@ def test_oversampled_record_is_decimated_to_its_band():
     sure = ms.certain()
     assert sure.n_modes == 5, ms
     assert np.allclose(sure.frequency_hz, truth.frequency_hz, rtol=2e-3)
+
+
+def test_dead_reference_channel_is_dropped_from_the_references(clean):
+    y, truth = clean
+    d = _corrupt(y, "dead")                       # m2 dead
+    rec = Record(d, fs=FS, channels=truth.channels)
+    with pytest.warns(UserWarning, match=r"reference channel\(s\) \['m2'\] left out"):
+        ms = identify(rec, ref_channels=["m2", "m4", "m5"], orders=range(2, 41, 2))
+    assert ms.meta["settings"]["ref_channels"] == ["m4", "m5"]
+    assert np.allclose(ms.certain().frequency_hz[:3], truth.frequency_hz[:3], rtol=3e-3)
+    with pytest.raises(ValueError, match="every reference channel was left out"):
+        identify(rec, ref_channels=["m2"])
