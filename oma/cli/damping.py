@@ -41,7 +41,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         "peaks (default: every peak)")
     p.add_argument("--t-exit", type=float, nargs="+", metavar="SECONDS", default=None,
                    help="last axle off the span, s from the record start (one value, or one "
-                        "per file); 0 = a free decay from the first sample")
+                        "per file); 0 = a free decay from the first sample (default: from the energy envelope)")
     p.add_argument("--t-entry", type=float, nargs="+", metavar="SECONDS", default=None,
                    help="first axle on the span, s (one value, or one per file)")
     p.add_argument("--free-decay", action="store_true",

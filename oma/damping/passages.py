@@ -111,7 +111,8 @@ def auto_bands(decay: Record, *, n_modes: int | None = None, fmin: float = 1.0,
                fmax: float | None = None, width: float = 0.25, min_snr_db: float = 15.0,
                min_prominence_db: float = 10.0, min_relative_db: float = 40.0,
                lines=LINE_FREQUENCIES, before: Record | None = None,
-               notes: list | None = None) -> list[tuple[float, float]]:
+               notes: list | None = None,
+               min_separation: float = 0.3) -> list[tuple[float, float]]:
     """Frequency bands around the spectral peaks of a free decay, one per mode.
 
     The power spectra of the channels (Hann window) are summed; a peak counts
@@ -145,6 +146,8 @@ def auto_bands(decay: Record, *, n_modes: int | None = None, fmin: float = 1.0,
         The record before the train arrived (same channels).
     notes : list, optional
         Receives one message per peak left out.
+    min_separation : float
+        Peaks closer than this, Hz, count as one (the stronger).
 
     Returns
     -------
@@ -163,8 +166,10 @@ def auto_bands(decay: Record, *, n_modes: int | None = None, fmin: float = 1.0,
     level = 10 * np.log10(np.maximum(p, p[sel].max() * 1e-30) / p[sel].max())
     floor = float(np.median(level[sel]))
     level = np.where(sel, level, level[sel].min())
+    # peaks closer than min_separation are one (a line's or a short decay's spectral ripple)
+    dist = max(1, int(round(min_separation / (f[1] - f[0]))))
     idx, _ = find_peaks(level, height=max(floor + min_snr_db, -abs(min_relative_db)),
-                        prominence=min_prominence_db)
+                        prominence=min_prominence_db, distance=dist)
     if idx.size == 0:
         raise ValueError(f"no spectral peak stands {min_snr_db:g} dB above the noise floor of the "
                          f"free decay between {fmin:g} and {fmax:g} Hz; give the band explicitly")

@@ -168,6 +168,25 @@ def test_line_fitted_with_tiny_damping_is_skipped():
     assert len(res.estimates) == 2
 
 
+def test_line_present_before_the_train_is_no_band():
+    """A 23 Hz machine line over the whole record: as strong before the train as after."""
+    rec = passage(lines=False, bad_channels=False)
+    t = rec.time
+    rec = rec.with_data(np.asarray(rec.data) + 0.05 * np.sin(2 * np.pi * 23.0 * t))
+    res = passage_damping(rec, t_entry=2.0, t_exit=6.0)
+    assert any("23.00 Hz skipped: a narrow line already present before the train" in n
+               for n in res.notes), res.notes
+    assert [round(e.frequency_hz[0], 1) for e in res.estimates] == [6.0, 8.8]
+    # a line that starts with the train is not seen before it; its band must not
+    # split it in two, and no fit of it may be rated good
+    rec2 = passage(lines=False, bad_channels=False)
+    rec2 = rec2.with_data(np.asarray(rec2.data)
+                          + np.where(t > 6, 0.05 * np.sin(2 * np.pi * 23.0 * t), 0.0))
+    res2 = passage_damping(rec2, t_entry=2.0, t_exit=6.0)
+    assert sum(lo < 23.0 < hi for lo, hi in res2.bands) <= 1
+    assert all(e.quality != "good" for e in res2.estimates if abs(e.frequency_hz[0] - 23) < 2)
+
+
 def test_band_without_component_is_skipped_not_fatal():
     rec = passage(bad_channels=False)
     ok = passage_damping(rec, t_entry=2.0, t_exit=6.0)
@@ -176,10 +195,8 @@ def test_band_without_component_is_skipped_not_fatal():
     data = np.asarray(rec.data).copy()
     data += np.where(t > 17.0, 0.2 * np.sin(2 * np.pi * 30.0 * t), 0.0)  # a late burst
     res = passage_damping(rec.with_data(data), t_entry=2.0, t_exit=6.0)
-    assert len(res.estimates) >= 2
-    for est in res.estimates:
-        if abs(est.frequency_hz[0] - 30.0) < 1:
-            assert est.quality != "good"
+    assert any("Hz (prony) skipped: prony: no physical component" in n for n in res.notes)
+    assert [round(e.frequency_hz[0], 1) for e in res.estimates] == [6.0, 8.8]
     assert [round(e.frequency_hz[0], 1) for e in ok.estimates] == [6.0, 8.8]
 
 
