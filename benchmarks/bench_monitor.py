@@ -9,8 +9,11 @@ Every variant identifies the same generated records with the same settings
 automatic selection and its uncertainty).  The Dask runs go through
 ``oma.monitor.run`` in a fresh driver process each (so its peak memory is its
 own); the rate is the steady one, from the first to the last record done
-(cluster start-up reported apart).  The projection scales the measured cost of
-one 10-minute record of 50 sensors to a year of hourly records on 100 bridges.
+(cluster start-up reported apart), and the CPU time per record is the worker
+thread's own (``time.thread_time``), which a busy machine does not inflate.
+The projection scales the measured CPU cost of one 10-minute record of 50
+sensors (times the measured Dask overhead per record) to a year of hourly
+records on 100 bridges on N workers of one core each.
 """
 
 from __future__ import annotations
@@ -59,6 +62,8 @@ def driver(args) -> int:
     parts = read_parts(args.out)
     steady = (len(stamps) - 1) / (stamps[-1] - stamps[0]) if len(stamps) > 2 else float("nan")
     print(json.dumps({"workers": args.workers, "n": len(paths), "wall_s": wall,
+                      "cpu_per_record": float(parts["cpu_seconds"].mean()),
+                      "task_wall": float(parts["seconds"].mean()),
                       "startup_s": stamps[0] - t0 if stamps else float("nan"),
                       "steady_rate": steady, "driver_rss_mb": _rss_mb(),
                       "worker_rss_mb": float(parts["worker_rss_mb"].max()),
@@ -97,7 +102,7 @@ def _big_record_cost(gen, tmp: Path) -> tuple[float, float]:
     sec = time.perf_counter() - t
     if res["error"]:
         raise RuntimeError(res["error"])
-    return sec, max(_rss_mb() - before, 0.0)
+    return sec, res["cpu_seconds"], max(_rss_mb() - before, 0.0)
 
 
 def main(argv=None) -> int:
@@ -125,10 +130,11 @@ def main(argv=None) -> int:
               f"{time.perf_counter() - t:.1f} s", flush=True)
         paths = [str(x) for x in info["records"]]
         identify_record(paths[0], "ssi-cov", {"orders": range(*ORDERS)})  # warm: imports
+        load0 = os.getloadavg()[0]
         t = time.perf_counter()
-        for x in paths:
-            identify_record(x, "ssi-cov", {"orders": range(*ORDERS)})
+        ser = [identify_record(x, "ssi-cov", {"orders": range(*ORDERS)}) for x in paths]
         serial = len(paths) / (time.perf_counter() - t)
+        serial_cpu = sum(r["cpu_seconds"] for r in ser) / len(ser)
         serial_rss = _rss_mb()
         print(f"serial loop: {serial:.2f} records/s", flush=True)
         rows = []
@@ -137,30 +143,38 @@ def main(argv=None) -> int:
             rows.append(r)
             print(f"dask {w} worker(s): {r['steady_rate']:.2f} records/s", flush=True)
         quarter = _run_driver(camp, max(16, len(paths) // 4), 2, tmp / "outq")
-        big_s, big_mb = _big_record_cost(gen, tmp)
+        big_s, big_cpu, big_mb = _big_record_cost(gen, tmp)
+        load1 = os.getloadavg()[0]
     print()
-    print(f"| variant | records | records/s | vs serial | start-up s | wall s | driver peak MB "
-          f"| worker peak MB |")
-    print("|---|---|---|---|---|---|---|---|")
-    print(f"| serial loop | {len(paths)} | {serial:.2f} | 1.00x | - | {len(paths) / serial:.1f} | "
-          f"{serial_rss:.0f} (loop process) | - |")
+    print(f"load average of the machine (2 cores, shared) {load0:.1f} at the start, "
+          f"{load1:.1f} at the end: wall-clock rates are what this machine gave then")
+    print()
+    print("| variant | records | records/s (steady) | vs serial | CPU s per record | start-up s "
+          "| wall s | driver peak MB | worker peak MB |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    print(f"| serial loop | {len(paths)} | {serial:.2f} | 1.00x | {serial_cpu:.3f} | - | "
+          f"{len(paths) / serial:.1f} | {serial_rss:.0f} (loop process) | - |")
     for r in rows + [quarter]:
         print(f"| dask, {r['workers']} worker(s) | {r['n']} | {r['steady_rate']:.2f} | "
-              f"{r['steady_rate'] / serial:.2f}x | {r['startup_s']:.1f} | {r['wall_s']:.1f} | "
-              f"{r['driver_rss_mb']:.0f} | {r['worker_rss_mb']:.0f} |")
+              f"{r['steady_rate'] / serial:.2f}x | {r['cpu_per_record']:.3f} | "
+              f"{r['startup_s']:.1f} | {r['wall_s']:.1f} | {r['driver_rss_mb']:.0f} | "
+              f"{r['worker_rss_mb']:.0f} |")
     eff = rows[1]["steady_rate"] / (2 * serial)
+    overhead = rows[0]["cpu_per_record"] / serial_cpu
     n_rec = 8760 * 100
-    cpu = n_rec * big_s
+    cpu = n_rec * big_cpu * overhead
     print()
-    print(f"one 10-minute record of 50 sensors at 50 Hz: {big_s:.1f} s to read and identify "
-          f"(+{big_mb:.0f} MB peak); parallel efficiency on 2 workers {eff:.2f}")
+    print(f"one 10-minute record of 50 sensors at 50 Hz: {big_cpu:.2f} CPU s ({big_s:.1f} s wall "
+          f"here) to read and identify (+{big_mb:.0f} MB peak); CPU per record in a Dask "
+          f"worker / in the serial loop: {overhead:.2f}; wall-clock efficiency of 2 workers "
+          f"here {eff:.2f}")
     print(f"a year of hourly records on 100 bridges = {n_rec:,} records = "
           f"{cpu / 3600:,.0f} CPU hours")
     print()
-    print("| workers | wall time for one year of 100 bridges | records/s |")
+    print("| workers (one core each) | wall time for one year of 100 bridges | records/s |")
     print("|---|---|---|")
     for n in (8, 32, 128, 512):
-        wall = cpu / (n * min(eff, 1.0))
+        wall = cpu / n
         print(f"| {n} | {wall / 3600:,.1f} h ({wall / 86400:,.2f} days) | {n_rec / wall:.1f} |")
     print()
     print(f"driver peak memory: {quarter['driver_rss_mb']:.0f} MB for {quarter['n']} records, "

@@ -135,6 +135,34 @@ def _check_outputs(out: Path, inputs: list[Path]) -> None:
         raise ValueError(f"out={str(out)!r} is a file; give a folder for the results")
 
 
+def _settings_text(method, identify_options, read_options) -> dict:
+    def text(d):
+        return {str(k): repr(v) for k, v in sorted((d or {}).items())}
+
+    return {"method": method, "identify_options": text(identify_options),
+            "read_options": text(read_options)}
+
+
+def _check_settings(folder: Path, method, identify_options, read_options, resume: bool,
+                    has_todo: bool) -> None:
+    """Keep the identification settings beside the parts; a resume that would identify
+    more records with other settings than the stored ones is refused."""
+    import json
+
+    path = folder / PARTS / "settings.json"
+    now = _settings_text(method, identify_options, read_options)
+    if resume and path.is_file():
+        before = json.loads(path.read_text())
+        if has_todo and before != now:
+            raise ValueError(f"resume: the records in {folder} were identified with {before}, "
+                             f"this run asks for {now}; resume with the same method and "
+                             "options, or run without resume to identify every record again")
+        return
+    if has_todo or not resume:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(now, indent=1))
+
+
 def run(records, out=None, temperature=None, train_records=None, train_until=None,
         scheduler=None, workers=None, method: str = "ssi-cov", resume: bool = False, *,
         identify_options=None, read_options=None, progress=None, report: bool = True,
@@ -240,6 +268,7 @@ def run(records, out=None, temperature=None, train_records=None, train_until=Non
         done = done_paths(folder) if resume else set()
         todo = [str(p) for p in paths if str(p) not in done]
         n_resumed = len(paths) - len(todo)
+        _check_settings(folder, method, identify_options, read_options, resume, bool(todo))
         writer = PartWriter(folder)
         state = {"done": n_resumed, "failed": 0}
 

@@ -21,7 +21,7 @@ def _schema():
                       ("channels", pa.list_(pa.string())), ("fs", pa.float64()),
                       ("duration_s", pa.float64()), ("error", pa.string()),
                       ("notes", pa.string()), ("seconds", pa.float64()), ("worker", pa.int64()),
-                      ("worker_rss_mb", pa.float64()),
+                      ("worker_rss_mb", pa.float64()), ("cpu_seconds", pa.float64()),
                       ("frequency_hz", lf), ("damping_ratio", lf), ("frequency_std", lf),
                       ("damping_std", lf), ("quality", pa.list_(pa.string())),
                       ("shape_re", lf), ("shape_im", lf)])

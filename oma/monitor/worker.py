@@ -76,7 +76,7 @@ def _error_result(path, name, t0, message, **extra):
     row = {"path": path, "record": name, "start": None, "start_source": "",
             "channels": [], "fs": np.nan, "duration_s": np.nan, "error": message,
             "notes": "", "seconds": time.perf_counter() - t0, "worker": os.getpid(),
-            "worker_rss_mb": _peak_rss_mb(),
+            "worker_rss_mb": _peak_rss_mb(), "cpu_seconds": float("nan"),
             "frequency_hz": [], "damping_ratio": [], "frequency_std": [], "damping_std": [],
             "quality": [], "shape_re": [], "shape_im": []}
     row.update(extra)
@@ -114,13 +114,15 @@ def identify_record(path, method: str = "ssi-cov", identify_options=None,
         ``path``, ``record`` (file name), ``start`` (datetime or None),
         ``start_source``, ``channels`` (the file's channels), ``fs`` (Hz),
         ``duration_s``, ``error`` ('' or why it failed), ``notes``, ``seconds``
-        (wall time), ``worker`` (process id), ``worker_rss_mb`` (its peak
+        (wall time), ``cpu_seconds`` (CPU time of the calling thread),
+        ``worker`` (process id), ``worker_rss_mb`` (its peak
         resident memory so far, MB) and per mode the lists
         ``frequency_hz``, ``damping_ratio``, ``frequency_std``,
         ``damping_std``, ``quality`` (class or ''), ``shape_re`` and
         ``shape_im`` (flattened mode-major, ``n_modes x n_channels``).
     """
     t_begin = time.perf_counter()
+    c_begin = time.thread_time()
     path = str(path)
     name = Path(path).name
     from ..io import read
@@ -199,5 +201,6 @@ def identify_record(path, method: str = "ssi-cov", identify_options=None,
                frequency_std=per_mode("frequency_std"), damping_std=per_mode("damping_std"),
                quality=quality, shape_re=shapes.real.T.ravel().tolist(),
                shape_im=shapes.imag.T.ravel().tolist(), notes="; ".join(notes),
-               seconds=time.perf_counter() - t_begin, worker_rss_mb=_peak_rss_mb())
+               seconds=time.perf_counter() - t_begin, worker_rss_mb=_peak_rss_mb(),
+               cpu_seconds=time.thread_time() - c_begin)
     return res

@@ -134,6 +134,9 @@ def test_resume_identifies_no_record_twice(monitored, campaign, tmp_path):
     parts = sorted((out / PARTS).glob("*.parquet"))
     lost = pd.read_parquet(parts[-1])  # a crash lost the last part
     parts[-1].unlink()
+    # other identification settings than the stored ones: refused before any work
+    assert main(["monitor", *map(str, campaign["records"]), "--out", str(out), "--orders",
+                 "2:30", "--resume", "-q"]) == 2
     s = _cli_summary(["monitor", *map(str, campaign["records"]), "--out", str(out),
                       "--temperature", str(campaign["temperature"]), "--workers", "2",
                       "--orders", ORDERS, "--resume", "--no-report"], tmp_path)

@@ -155,3 +155,15 @@ def test_remove_spikes_replaces_only_isolated_samples():
     assert fixed == {0: 1}
     assert abs(y[0, 500]) < 5 and np.all(y[1, 100:150] == 50.0)
     assert np.array_equal(y[0, :500], x[0, :500])
+
+
+def test_record_start_from_t0_else_the_file_name():
+    from oma.core import Record
+    from oma.monitor.timebase import record_start
+
+    aware = dt.datetime(2026, 1, 10, 5, 0, tzinfo=dt.timezone(dt.timedelta(hours=1)))
+    rec = Record(np.zeros((2, 10)), 10.0, t0=aware)
+    assert record_start(rec, "x/2020-01-01T00-00.csv") == (dt.datetime(2026, 1, 10, 4, 0), "t0")
+    rec = Record(np.zeros((2, 10)), 10.0, t0=3.0)  # an offset, not a time: the name decides
+    assert record_start(rec, "x/2026-01-10T04-00.csv.gz") == (dt.datetime(2026, 1, 10, 4), "file name")
+    assert record_start(rec, "x/ambient.csv") == (None, "")
