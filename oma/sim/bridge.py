@@ -640,9 +640,11 @@ class BridgeModel:
             With ``spans``: the girder is continuous over the intermediate supports.
             Each identified shape is interpolated along the whole girder in the basis of
             the modes of a uniform continuous girder on these supports
-            (:func:`continuous_beam_modes`, minimum-curvature fit as for the sine
-            series), so sensors may sit on any span; ``n_terms`` is then the number of
-            basis modes.
+            (:func:`continuous_beam_modes`): the basis mode the identified mode is taken to
+            be (bending or torsion family, in frequency order, by MAC at the sensors) plus
+            the minimum-curvature correction that fits the sensor values, so that few
+            sensors still give the girder's own shape between them; sensors may sit on
+            any span; ``n_terms`` is then the number of basis modes.
 
         Warns
         -----
@@ -724,6 +726,9 @@ class BridgeModel:
         shapes = np.asarray(ms.shapes)[use][:, keep]
         scale_old = np.ones(n_modes)
         mode_span = np.zeros(n_modes, dtype=np.int64)
+        prior = (_prior_columns(np.hstack([G, G * y[:, None]]) if twod else G, shapes,
+                                ms.frequency_hz[keep], 2 if twod else 1)
+                 if T is not None else None)
         for jj in range(n_modes):
             v_all = _real_shape(shapes[:, jj])
             if len(fit_spans) > 1:
@@ -748,7 +753,10 @@ class BridgeModel:
             if not np.any(np.abs(basis) > 1e-9):
                 raise ValueError(f"mode {int(keep[jj]) + 1}: no sensor inside span {si + 1}; add "
                                  "sensors on every span")
-            sol = _ridge(basis, v, pen)
+            if prior is not None:
+                sol = _prior_fit(basis, v, pen, prior[jj])
+            else:
+                sol = _ridge(basis, v, pen)
             L_fit = fit_spans[si]
             if twod:
                 c, d = sol[:K], sol[K:]
@@ -951,6 +959,51 @@ def _ridge(G: np.ndarray, v: np.ndarray, pen: np.ndarray) -> np.ndarray:
     A = np.vstack([G, np.sqrt(lam) * np.diag(pen)])
     b = np.concatenate([v, np.zeros(pen.size)])
     return np.linalg.lstsq(A, b, rcond=None)[0]
+
+
+def _prior_columns(G: np.ndarray, shapes: np.ndarray, frequency_hz, n_families: int) -> list:
+    """For each mode, the basis column (a continuous girder's mode, bending or torsion) it is
+    taken to be.
+
+    Modes are taken in frequency order.  A mode belongs to the family (bending: the first
+    block of columns, torsion: the second) whose best column matches it best at the
+    sensors (MAC); within the family it takes the lowest column not yet taken by a lower
+    mode whose MAC is at least 0.8 x the best of the free ones.  So a few sensors, which
+    alias a low basis mode onto high ones, do not turn the first torsion mode into the
+    eighth.
+    """
+    n_modes = shapes.shape[1]
+    K = G.shape[1] // n_families
+    gg = np.sum(G * G, axis=0)
+    used: set = set()
+    out = [0] * n_modes
+    for jj in np.argsort(np.asarray(frequency_hz, float), kind="stable"):
+        v = _real_shape(shapes[:, jj])
+        vv = float(v @ v)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mac = np.where((gg > 0) & (vv > 0), (G.T @ v) ** 2 / (gg * max(vv, 1e-300)), 0.0)
+        fam = int(np.argmax([mac[f * K:(f + 1) * K].max() for f in range(n_families)]))
+        cols = [c for c in range(fam * K, (fam + 1) * K) if c not in used] or \
+            list(range(fam * K, (fam + 1) * K))
+        best = max(mac[c] for c in cols)
+        k = next(c for c in cols if mac[c] >= 0.8 * best)
+        used.add(k)
+        out[int(jj)] = k
+    return out
+
+
+def _prior_fit(G: np.ndarray, v: np.ndarray, pen: np.ndarray, k: int) -> np.ndarray:
+    """Least squares ``G c = v`` about the basis column ``k`` (see :func:`_prior_columns`):
+    that column scaled to the sensor values, plus the minimum-curvature correction that
+    fits them (:func:`_ridge` on the remainder).  With few sensors this keeps a higher mode
+    the girder's own shape between the sensors instead of the smoothest interpolant."""
+    gk = float(G[:, k] @ G[:, k])
+    if gk <= 0:
+        return _ridge(G, v, pen)
+    alpha = float(G[:, k] @ v) / gk
+    c = _ridge(G, v - alpha * G[:, k], pen)
+    c[k] += alpha
+    return c
 
 
 def _grid_values(a: np.ndarray, b: np.ndarray, L: float, width) -> np.ndarray:

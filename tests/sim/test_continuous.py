@@ -136,3 +136,34 @@ def test_parked_load_on_a_two_span_girder_gives_the_static_deflection():
     # the unloaded span lifts under the support moment 3 P L / 32: w(3L/2) = M L^2 / (16 EI)
     m_sup = 3 * P * L / 32
     assert res.record.data[1, -1] == pytest.approx(m_sup * L ** 2 / (16 * EI), rel=2e-2)
+
+
+def test_three_sensor_positions_keep_the_girders_own_shapes_bending_and_torsion():
+    """Two spans 12 + 15 m, sensors at x = 6, 9, 19.5 m on both deck lines: with so few
+    positions a minimum-curvature interpolant turns the higher modes into the smoothest
+    curve through three points; taking each mode as the girder's own (bending or torsion,
+    in frequency order) keeps them."""
+    sp = (12.0, 15.0)
+    decks = (("A", -1.4), ("B", 1.4))
+    lam, A = continuous_beam_modes(sp, 3)
+    truth = BridgeModel.from_beam(27.0, EI, 1.2e4, 0.02, spans=sp, continuous=True, n_modes=3,
+                                  decks=decks)
+    for j, f in enumerate((8.7, 11.0)):  # two torsion modes with the girder's shapes along x
+        truth = truth.with_mode(f, 0.02, coefficients=A[j], transverse=(0.0, 1 / 1.4),
+                                modal_mass=3e4)
+    xs = np.array([6.0, 9.0, 19.5] * 2)
+    ys = np.array([-1.4] * 3 + [1.4] * 3)
+    rng = np.random.default_rng(4)
+    S = truth.shape(xs, ys) + 0.01 * rng.standard_normal((6, truth.n_modes))
+    ms = ModalSet(truth.frequency_hz, truth.damping_ratio, S.astype(complex),
+                  [f"s{i}" for i in range(6)], np.column_stack([xs, ys, 0 * xs]), ["z"] * 6)
+    with pytest.warns(UserWarning, match="3 distinct sensor position"):
+        b = BridgeModel.from_modal_set(ms, 27.0, mass_per_length=1.2e4, spans=sp, continuous=True,
+                                       decks=decks)
+    xq = np.linspace(0, 27, 271)
+    for y in (-1.4, 1.4):
+        P, Q = b.shape(xq, y), truth.shape(xq, y)
+        mac = np.sum(P * Q, axis=0) ** 2 / (np.sum(P * P, axis=0) * np.sum(Q * Q, axis=0))
+        assert np.all(mac > 0.99), mac
+    bend = [0, 3, 4]  # 7.4, 13.4, 28.5 Hz
+    assert_allclose(b.modal_mass[bend], truth.modal_mass[bend], rtol=0.03)
