@@ -148,6 +148,7 @@ _READ_OPTIONS = {
     "units": "units", "sensitivity": "sensitivity", "decimal": "decimal", "member": "member",
     "fill_gaps": "fill_gaps", "resample": "resample", "variable": "variable",
     "dataset": "dataset", "group": "group", "format": "format", "delimiter": "delimiter",
+    "time_unit": "time_unit", "max_bytes": "max_bytes", "allow_external": "allow_external",
 }
 
 
@@ -165,10 +166,10 @@ def add_read_options(p, *, skip=(), fs_help="sampling rate for files that do not
     opts = [
         ("fs", dict(type=float, metavar="HZ", help=fs_help)),
         ("format", dict(metavar="FMT", help="file format, overriding the suffix "
-                        "(csv, ascii, mat, hdf5, tdms, uff, zip, gz)")),
+                        "(csv, ascii, mat, hdf5, tdms, uff, zip, gz, cosmos)")),
         ("layout", dict(metavar="FILE", help="sensor layout (CSV or TOML) merged into the record")),
         ("time_column", dict(metavar="COL", help="text files: the time column, by name or "
-                             "0-based index (default: recognised by name)")),
+                             "0-based index, or 'none' (default: recognised by its values)")),
         ("channels", dict(metavar="A,B,...", help="channels to keep, in this order (default all)")),
         ("units", dict(metavar="UNIT|CH=UNIT,...", help="units of the values in the file, for "
                        "all channels (e.g. g) or per channel (A1=g,A2=mg)")),
@@ -184,6 +185,12 @@ def add_read_options(p, *, skip=(), fs_help="sampling rate for files that do not
         ("variable", dict(metavar="NAME", help="MATLAB files: the variable to read")),
         ("dataset", dict(metavar="NAME", help="HDF5 files: the dataset to read")),
         ("group", dict(metavar="NAME", help="TDMS files: the group to read")),
+        ("time_unit", dict(metavar="UNIT", help="text files: unit of the time column when its "
+                           "header does not state it (s, ms, us, min, h)")),
+        ("max_bytes", dict(metavar="SIZE", help="largest data a file may inflate to, e.g. "
+                           "512M or 8G (default 4G, or the OMA_MAX_READ_BYTES variable)")),
+        ("allow_external", dict(action="store_true", help="HDF5/MAT files: follow links and "
+                                "storage outside the file (only for files you trust)")),
     ]
     for name, kw in opts:
         if name in skip:
@@ -497,7 +504,7 @@ class Progress:
 # ----------------------------------------------------------------------------- advice
 _ADVICE_KEYS = ("time_column", "fill_gaps", "resample", "member", "variable", "dataset", "group",
                 "format", "decimal", "delimiter", "channels", "units", "sensitivity", "layout",
-                "inputs")
+                "inputs", "time_unit", "max_bytes", "allow_external")
 _ADVICE = [
     ("resample", re.compile(r"\bresample=True\b"), "--resample"),
     ("fs", re.compile(r"\b(?:read\([^)]*\bfs=([0-9.]+)\))"), r"--fs \1"),

@@ -127,25 +127,19 @@ def add_parser(subparsers):
 
 def _stream(args, orders, freq_range, freqs, refs, progress):
     """Correlations accumulated from an HDF5 dataset, then poles, stabilisation, selection."""
-    import h5py
     import numpy as np
 
     from ..identify import era, select_modes, ssi_cov, stabilization
     from ..identify._common import lags_needed
-    from ..io import ReadError
+    from ..io import ReadError, open_dataset_safely
     from ..signal.correlation import correlation_from_chunks, resolve_ref_channels
 
     if args.method not in ("ssi-cov", "era"):
         raise ValueError(f"--stream works with --method ssi-cov or era, not {args.method!r}")
-    try:
-        fh = h5py.File(args.file, "r")
-    except OSError as exc:
-        raise ReadError(f"cannot open as HDF5 for --stream: {exc}", args.file) from None
-    with fh:
-        name = args.dataset or "data"
-        if name not in fh:
-            raise ReadError(f"no dataset {name!r} (give --dataset NAME)", args.file)
-        ds = fh[name]
+
+    name = args.dataset or "data"
+    with open_dataset_safely(args.file, name,
+                             allow_external=bool(getattr(args, "allow_external", False))) as ds:
         if ds.ndim != 2:
             raise ReadError(f"dataset {name!r} has shape {ds.shape}; --stream needs 2-D",
                             args.file)
