@@ -163,7 +163,8 @@ def run(args) -> int:
     cols = ["file", "passage", "speed", "peak_acceleration", "mode", "frequency_hz",
             "damping_ratio", "damping_std", "frequency_std", "quality", "method",
             "method_spread", "reasons", "error", "channel", "band_low", "band_high", "t_free",
-            "t_fit", "t_end", "residual", "n_fits", "excluded_channels", "notes", "n"]
+            "t_fit", "t_end", "residual", "n_fits", "uncertainty", "excluded_channels", "notes",
+            "n"]
     table = table[[c for c in cols if c in table.columns]]
     if not args.quiet:
         show = table[["file", "passage", "mode", "frequency_hz", "damping_ratio",

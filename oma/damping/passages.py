@@ -308,6 +308,7 @@ class PassageDamping:
                              "band_low": band[0], "band_high": band[1],
                              "channel": est.channels[c], "amplitude": float(est.amplitude[c, k]),
                              "residual": est.residual, "n_fits": est.meta.get("n_fits", 1),
+                             "uncertainty": est.meta.get("uncertainty", "none"),
                              "t_free": t_free, "t_fit": t_fit, "t_end": t_end,
                              "excluded_channels": excluded, "notes": notes, "error": ""})
         if not rows:
@@ -317,6 +318,7 @@ class PassageDamping:
                          "method": self.meta.get("method", ""), "method_spread": np.nan,
                          "band_low": np.nan, "band_high": np.nan, "channel": "",
                          "amplitude": np.nan, "residual": np.nan, "n_fits": 0,
+                         "uncertainty": "none",
                          "t_free": t_free, "t_fit": np.nan, "t_end": t_end,
                          "excluded_channels": excluded, "notes": notes,
                          "error": self.error or notes or "no band was fitted"})
@@ -686,7 +688,8 @@ def damping_table(passages: Sequence, *, names: Sequence[str] | None = None,
         Columns ``file, passage, speed, peak_acceleration, mode, frequency_hz,
         damping_ratio, method, frequency_std, damping_std, quality, reasons,
         error`` and more (band_low, band_high, channel, residual, t_free,
-        t_fit, t_end, n_fits, method_spread, excluded_channels, notes, n).
+        t_fit, t_end, n_fits, uncertainty (what the standard deviations come from),
+        method_spread, excluded_channels, notes, n).
     """
     import pandas as pd
 
