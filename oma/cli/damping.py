@@ -179,7 +179,7 @@ def run(args) -> int:
             s = res.segments
             if s is not None:
                 how = {"envelope": ", estimated from the energy envelope",
-                       "free_decay": ", a free decay from the first sample"}.get(s.method, "")
+                       "free_decay": ", a pure free decay: from the blow of an impact, else the first sample"}.get(s.method, "")
                 say(f"# {res.name}: free decay {s.t_free:.3f}-{s.t_end:.3f} s ({s.method}{how})")
             if res.excluded:
                 say(f"# {res.name}: channels left out: {', '.join(res.excluded)}")
