@@ -109,7 +109,8 @@ def _summary(res) -> dict:
     failed = recs[recs["error"] != ""]
     return {"records": int(len(recs)), "identified_now": res.n_identified,
             "resumed": res.n_resumed, "failed": int(len(failed)),
-            "failures": [{"record": r, "error": e} for r, e in zip(failed["record"], failed["error"])],
+            "failures": [{"record": r, "error": e}
+                         for r, e in zip(failed["record"], failed["error"])],
             "tracks": json.loads(res.tracks.to_json(orient="records")),
             "model": res.model,
             "alarm_records": int(recs["alarm"].sum()),

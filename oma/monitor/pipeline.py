@@ -18,7 +18,7 @@ from .environment import fit_pca_model, fit_temperature_model
 from .novelty import f_limit, fit_covariance, hotelling_t2, persistent_alarms
 from .store import PARTS, PartWriter, clear_parts, done_paths, read_parts
 from .timebase import match_temperature, read_temperature
-from .tracking import Tracks, assign_modes, define_tracks
+from .tracking import assign_modes, define_tracks
 
 __all__ = ["run", "analyse", "MonitorResult", "resolve_records", "OUTPUT_FILES"]
 
@@ -373,7 +373,8 @@ def analyse(rows, temperature_table=None, *, train_records=None, train_until=Non
     if train_until is not None:
         train = has_start & (df_rows["start"] <= pd.Timestamp(train_until)).to_numpy()
     else:
-        n_train = train_records if train_records is not None else max(3, math.ceil(has_start.sum() / 4))
+        n_train = (train_records if train_records is not None
+                   else max(3, math.ceil(has_start.sum() / 4)))
         train = np.zeros(n, bool)
         train[np.flatnonzero(has_start)[:n_train]] = True
     train_ok = train & ok

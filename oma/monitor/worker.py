@@ -171,7 +171,8 @@ def identify_record(path, method: str = "ssi-cov", identify_options=None,
         if fixed:
             notes.append("spikes replaced: " + ", ".join(f"{use.channels[j]} ({n} samples)"
                                                          for j, n in fixed.items()))
-            use = use.with_data(data, step={"name": "remove_spikes", "samples": int(sum(fixed.values()))})
+            use = use.with_data(data, step={"name": "remove_spikes",
+                                            "samples": int(sum(fixed.values()))})
         from ..identify import identify
 
         with warnings.catch_warnings(record=True) as caught:
