@@ -72,8 +72,10 @@ _BRIDGE_KEYS = ("span", "spans", "mass_per_length", "decks", "beam", "continuous
 _CONTINUOUS_KEYS = ("spans",)
 _TRACK_TABLE_KEYS = ("kind", "sleeper_spacing", "distribution", "rail_EI", "foundation_modulus",
                      "ballast_depth")
-#: how a ballasted track spreads the loads when the file does not say (EN 1991-2 6.3.6.2)
-BALLASTED_DISTRIBUTION = "en1991"
+#: how a ballasted track spreads the loads when the file does not say: "rail", the rail pair as
+#: a beam on the elastic support of pads, sleepers and ballast (what EN 1991-2 6.3.6.2
+#: simplifies to a quarter, a half and a quarter on three sleepers: "en1991")
+BALLASTED_DISTRIBUTION = "rail"
 #: the rail pair of a ballasted track (two UIC 60 rails), N m^2
 BALLASTED_RAIL_EI = 2 * RAIL_EI_UIC60
 #: support modulus of the rail pair on pads, sleepers and ballast, N/m^2 (pads and ballast
@@ -636,7 +638,10 @@ def _parse_track(c: _Ctx, t) -> TrackSpec:
                                                else "") + " does not use it: remove it")
             out[key] = c.num(t[key], f"track.{key}", unit=unit, positive=True)
     if kind == "ballasted" and distribution is None:
-        distribution = "rail" if out else BALLASTED_DISTRIBUTION
+        # rail_EI / foundation_modulus belong to the rail distribution, a ballast depth to
+        # the code's rule: either one, given alone, says which is meant
+        distribution = ("rail" if out else "en1991" if "ballast_depth" in t
+                        else BALLASTED_DISTRIBUTION)
     depth = 0.0
     if "ballast_depth" in t:
         if kind == "ballasted" and distribution == "rail":

@@ -436,7 +436,9 @@ def scenario_toml(files: dict) -> str:
            f"span = {SPAN!r}",
            f"mass_per_length = {MASS_PER_LENGTH!r}   # kg/m, uniform across the width between the decks",
            "decks = [ " + ", ".join(f'{{ name = "{k}", y = {v!r} }}' for k, v in DECKS.items())
-           + " ]", ""]
+           + " ]", "",
+           "[track]          # the sample passages were simulated with point loads on the deck",
+           "kind = \"none\"", ""]
     out += [_toml_sensor(s) for s in SENSORS]
     out += ["[ambient]", f"file = \"{files['ambient']}\"", ""]
     for number, p in enumerate(PASSAGES, start=1):

@@ -333,8 +333,15 @@ def test_track_table_of_the_contract_parses(tmp_path):
     assert (s.track.kind, s.track.sleeper_spacing) == ("ballasted", 0.6)
     sp = s.track.load_spread()
     assert isinstance(sp, LoadSpread)
+    # default: the rail pair on its elastic support, spread over the sleepers
+    assert s.track.distribution == "rail" and sp.weights.sum() == pytest.approx(1.0)
+    assert len(sp.weights) > 3 and sp.weights.argmax() == len(sp.weights) // 2
+    assert s.load_distribution == s.track.description
+    # the code's simplification on request
+    en = load_scenario(_setup(tmp_path, _with_track(TRACK_DOC + 'distribution = "en1991"\n')))
+    sp = en.track.load_spread()
     assert_allclose(sp.weights, [0.25, 0.5, 0.25]) and sp.weights.sum() == pytest.approx(1.0)
-    assert "EN 1991-2" in s.track.description and s.load_distribution == s.track.description
+    assert "EN 1991-2" in en.track.description
     # no [track]: ballasted at 0.6 m, as the contract says
     d = load_scenario(_setup(tmp_path))
     assert d.track.kind == "ballasted" and d.track.sleeper_spacing == 0.6
@@ -358,7 +365,7 @@ def test_track_table_of_the_contract_parses(tmp_path):
     implied = load_scenario(_setup(tmp_path, _with_track('[track]\nfoundation_modulus = 1.4e8\n')))
     assert implied.track.distribution == "rail"
     assert_allclose(implied.track.load_spread().weights, rail.track.load_spread().weights)
-    assert d.track.distribution == "en1991"
+    assert d.track.distribution == "rail"
 
 
 @pytest.mark.parametrize("table, message", [
@@ -388,8 +395,8 @@ def test_passage_model_spreads_the_loads_as_the_track_says(tmp_path):
     s = load_scenario(_setup(tmp_path))
     b = BridgeModel.from_beam(15.0, 2e9, 12000.0, 0.02, decks=(("A", -1.4), ("B", 1.4)))
     m = s.passage_model(1, b)
-    assert m.load_spread is not None and m.load_spread.kind == "sleepers"
-    assert "EN 1991-2" in m.description and m.meta["load_distribution"] == m.load_distribution
+    assert m.load_spread is not None and m.load_spread.kind == "boef"
+    assert "sleepers" in m.description and m.meta["load_distribution"] == m.load_distribution
     assert m.speed == 53.0 and m.track_y == -1.4 and m.t_entry == 1.5
     assert s.passage_model(1, b, load_spread=None).load_spread is None
     none = load_scenario(_setup(tmp_path, _with_track('[track]\nkind = "none"\n')))
