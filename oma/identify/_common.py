@@ -88,6 +88,20 @@ def lags_needed(method: str, orders, n_channels: int, n_refs: int,
     raise ValueError(f"method={method!r}: only 'ssi-cov' and 'era' work from correlations")
 
 
+def warn_user(message: str) -> None:
+    """A UserWarning attributed to the first caller outside the oma package (so that
+    the warning names the user's line, not a library internal or a decorator)."""
+    import os
+
+    pkg = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    level, f = 1, sys._getframe(0)
+    while f is not None and (os.path.abspath(f.f_code.co_filename).startswith(pkg)
+                             or f.f_code.co_filename.endswith("contextlib.py")):
+        f = f.f_back
+        level += 1
+    warnings.warn(message, UserWarning, stacklevel=level)
+
+
 def numerical_rank(s: np.ndarray, n_rows: int, n_cols: int) -> int:
     """Number of singular values above ``s[0] * max(n_rows, n_cols) * eps * 10``."""
     tol = s[0] * max(n_rows, n_cols) * np.finfo(float).eps * 10 if s.size and s[0] > 0 else 0.0
@@ -121,7 +135,7 @@ def feasible_orders(orders: np.ndarray, n_rows: int, n_cols: int, s: np.ndarray,
         used = np.array([max(cap - cap % 2, 1)], dtype=np.int64)
     note = (f"orders up to {int(orders[-1])} exceed {reason}; used orders "
             f"{int(used[0])}..{int(used[-1])} ({used.size} of {orders.size})")
-    warnings.warn(note, stacklevel=4)
+    warn_user(note)
     return used, note
 
 

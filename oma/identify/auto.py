@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 
 from .._validation import check_option, check_positive_int, check_range
 from ..core import ModalSet, PoleSet, Record
-from ._common import check_orders, check_record, default_block_rows
+from ._common import check_orders, check_record, default_block_rows, warn_user
 from .clustering import select_modes
 from .era import era
 from .fdd import efdd, fdd
@@ -199,8 +197,8 @@ def _state_space(record, method, orders, freq_range, frequencies, n_block_rows, 
                 raise ValueError(f"ref_channels={names}: every reference channel was left out "
                                  "as unusable (see the warning); give other reference "
                                  "channels or ref_channels=None")
-            warnings.warn(f"identify: reference channel(s) {lost} left out (unusable); "
-                          f"references used: {list(ref_channels)}", stacklevel=4)
+            warn_user(f"identify: reference channel(s) {lost} left out (unusable); "
+                          f"references used: {list(ref_channels)}")
             refs_rule = "given, without the unusable ones"
     if isinstance(ref_channels, str) and ref_channels == "auto" or (
             ref_channels is None and method != "era" and rec.n_channels > AUTO_REFS_ABOVE):
@@ -225,11 +223,10 @@ def _state_space(record, method, orders, freq_range, frequencies, n_block_rows, 
     if ref_channels is not None:
         opts["ref_channels"] = ref_channels
     if rec.n_channels < 3 and frequencies is None:
-        warnings.warn(f"{rec.n_channels} channel(s): the MAC criteria of the "
+        warn_user(f"{rec.n_channels} channel(s): the MAC criteria of the "
                       "stabilisation and the clustering cannot tell noise poles from modes "
                       "with so few shape components, and the automatic selection may keep "
-                      "spurious modes; use 3 or more channels or give frequencies=[...]",
-                      stacklevel=4)
+                      "spurious modes; use 3 or more channels or give frequencies=[...]")
     poles = identify_poles(rec, method, orders=orders_arr, progress=progress, **opts)
     stab = stabilization(poles, freq_range=freq_range, **(stabilization_options or {}))
     modes = select_modes(stab, frequencies=frequencies, **(selection_options or {}))
@@ -295,14 +292,13 @@ def _clean(record, min_channels):
 
     rec, info = clean_record(record, min_channels=min_channels)
     if info["excluded_channels"]:
-        warnings.warn("identify: left out channel(s) " + "; ".join(
-            f"{k} ({v})" for k, v in info["excluded_channels"].items()), stacklevel=4)
+        warn_user("identify: left out channel(s) " + "; ".join(
+            f"{k} ({v})" for k, v in info["excluded_channels"].items()))
     if info["spikes"]:
-        warnings.warn("identify: replaced spike sample(s) by the line between their "
-                      "neighbours: " + "; ".join(
-                          f"{k} at sample {', '.join(map(str, v[:5]))}"
-                          + (" ..." if len(v) > 5 else "") for k, v in info["spikes"].items()),
-                      stacklevel=4)
+        warn_user("identify: replaced spike sample(s) by the line between their "
+                  "neighbours: " + "; ".join(
+                      f"{k} at sample {', '.join(map(str, v[:5]))}"
+                      + (" ..." if len(v) > 5 else "") for k, v in info["spikes"].items()))
     return rec, info
 
 
@@ -386,10 +382,8 @@ def _fdd_segments(rec, modes, fn, method_options, k: int = 4):
     opts = {key: v for key, v in method_options.items() if key not in ("nperseg", "noverlap")}
     for j, (a, b) in enumerate(zip(edges[:-1], edges[1:])):
         seg = rec.select(time=(a / rec.fs, b / rec.fs))
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                got = fn(seg, frequencies=list(modes.frequency_hz), **opts)
+        try:      # with frequencies given, neither method warns
+            got = fn(seg, frequencies=list(modes.frequency_hz), **opts)
         except ValueError:
             continue
         for m, fm in enumerate(modes.frequency_hz):

@@ -29,7 +29,6 @@ same pole).
 
 from __future__ import annotations
 
-import warnings
 
 import numpy as np
 
@@ -37,7 +36,7 @@ from .._validation import check_fraction, check_positive
 from ..core import ModalSet, PoleSet
 from ..modal.criteria import mpc as _mpc
 from ..modal.criteria import mpd as _mpd
-from ._common import normalise_shapes
+from ._common import normalise_shapes, warn_user
 from .stabilization import STABLE, stabilization
 
 __all__ = ["select_modes", "cluster_poles"]
@@ -318,13 +317,13 @@ def _manual(freqs, clusters, poles, search_tol, min_poles, freq_tol=0.01, min_ma
                       if abs(meds[c] - target) / target <= search_tol]
             extra = (f" (the cluster near it is taken by the nearer request "
                      f"{others[0]:g} Hz)" if others else "")
-            warnings.warn(f"no stable cluster or free admissible pole within "
+            warn_user(f"no stable cluster or free admissible pole within "
                           f"{100 * search_tol:g} % of {target:g} Hz{extra}; no mode is "
                           "returned for it (widen search_tol, raise the orders or check that "
-                          "the mode is excited in this record)", stacklevel=3)
+                          "the mode is excited in this record)")
             continue
-        warnings.warn(f"no stable cluster near {target:g} Hz; using the nearest admissible "
-                      "pole(s), quality 'uncertain'", stacklevel=3)
+        warn_user(f"no stable cluster near {target:g} Hz; using the nearest admissible "
+                      "pole(s), quality 'uncertain'")
         dist = np.abs(f[cand] - target)
         near = cand[dist <= dist.min() * 1.5 + 1e-12]
         # one pole per order

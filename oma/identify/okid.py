@@ -29,8 +29,6 @@ spread over model orders (as :mod:`oma.identify.uncertainty`).
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 
 from .._validation import check_positive_int
@@ -222,9 +220,7 @@ def _jackknife(record, ins, outs, modes, p, rows, cols, k=8):
         mk = _markov_from_observer(theta, len(ins), len(outs), p, rows + cols + 2)
         corr = Correlation(mk, record.fs, tuple(outs), tuple(ins), n, sel.positions,
                            sel.directions)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            ps = era(corr, orders=mode_orders, n_block_rows=rows, n_block_cols=cols)
+        ps = era(corr, orders=mode_orders, n_block_rows=rows, n_block_cols=cols)
         for m in range(modes.n_modes):
             o = max(2, int(rng[m][1]) - int(rng[m][1]) % 2)
             at = np.flatnonzero(ps.orders == o)
