@@ -35,7 +35,8 @@ def htc_dir():
     from identify_data import HTC_DIR
 
     if not HTC_DIR.is_dir():
-        pytest.skip(f"Heritage Court Tower data not found at {HTC_DIR}")
+        pytest.skip("Heritage Court Tower records not present (real-data folder beside the "
+                    "repository)")
     return HTC_DIR
 
 

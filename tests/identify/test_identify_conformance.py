@@ -93,7 +93,7 @@ def test_fdd_frequencies_and_shapes(case, identified, chain_case, beam_case):
 # scattered, and even the exact modal coordinate's own correlation function, fitted the
 # same way, scatters by 0.117 %.  On the test realisation (seed 3) that ideal fit is off
 # by -0.25 % and EFDD by -0.23 %.  So the first chain mode is held to 0.3 %; all other
-# modes of both systems to the 0.2 % of the issue (which they meet here by 3x or more).
+# modes of both systems to the 0.2 % accuracy target (which they meet here by 3x or more).
 # The same statistics make single realisations miss now and then elsewhere too: worst of
 # 16, frequency 0.24 % (chain mode 2), 0.285 % (beam close mode at 16.0 Hz); damping 22 %
 # (chain mode 2, rms 10 %); beam bending 3 (36 Hz, 3 dB above the torsion-2 skirt) was
