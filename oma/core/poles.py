@@ -72,7 +72,7 @@ class PoleSet:
 
     @property
     def frequency_hz(self) -> np.ndarray:
-        """Undamped natural frequency |lambda| / 2 pi, Hz."""
+        """Undamped natural frequency ``abs(lambda) / (2 pi)``, Hz."""
         return np.abs(self.poles) / (2 * np.pi)
 
     @property
@@ -82,7 +82,7 @@ class PoleSet:
 
     @property
     def damping_ratio(self) -> np.ndarray:
-        """-Re(lambda) / |lambda|."""
+        """Damping ratio ``-Re(lambda) / abs(lambda)``."""
         with np.errstate(invalid="ignore", divide="ignore"):
             return -self.poles.real / np.abs(self.poles)
 

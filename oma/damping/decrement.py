@@ -20,7 +20,7 @@ __all__ = ["log_decrement", "hilbert_envelope"]
 
 
 def hilbert_envelope(x, *, trim: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-    """Envelope |x + i H(x)| and unwrapped instantaneous phase of a 1-D signal.
+    """Envelope ``abs(x + i H(x))`` and unwrapped instantaneous phase of a 1-D signal.
 
     ``trim`` (fraction of the length) is set to NaN at each end, where the
     Hilbert transform of a finite record is distorted.

@@ -246,7 +246,7 @@ class PassageDamping:
     speed : float or None
         m/s.
     peak_acceleration : float
-        Largest |value - offset| of the raw record over the channels used, in
+        Largest ``abs(value - offset)`` of the raw record over the channels used, in
         the record's units (m/s^2); the offset of each channel is the mean
         before the train (or the median of the whole record without an
         approach), so that a sensor's DC offset (gravity of a MEMS sensor) is

@@ -328,7 +328,7 @@ def _boef_beta(rail_EI: float, foundation_modulus: float) -> float:
 class HangingSleepers:
     """Hanging (voided) sleepers at a bridge approach: a rail on a bilinear foundation.
 
-    Model
+    Notes
     -----
     One rail (bending stiffness ``rail_EI``) on a Winkler foundation of modulus
     ``k = support_stiffness / sleeper_spacing`` (N/m^2: the rail-seat + ballast
