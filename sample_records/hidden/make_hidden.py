@@ -258,14 +258,14 @@ CASES = {
                          effects=(("missing_mode", {"frequency_hz": 10.0,
                                                     "damping_ratio": 0.015}),)),
     "axle_load_scale": dict(bridge="standard", train="sample",
-                            effects=(("axle_load_scale", {"scale": 1.15}),)),
+                            effects=(("axle_load_scale", {"scale": 1.3}),)),
     "approach_and_damping_en57": dict(
         bridge="standard", train="en57", passages=P3_EN57,
         effects=(("approach_transition", DIP), ("amplitude_dependent_damping", ADD)),
         requires=("vehicle_dynamics",)),
     "traffic_stiffness_and_axle_load": dict(
         bridge="standard", train="sample",
-        effects=(("traffic_stiffness", TS), ("axle_load_scale", {"scale": 1.12}))),
+        effects=(("traffic_stiffness", TS), ("axle_load_scale", {"scale": 1.25}))),
     "braking_and_eccentricity": dict(
         bridge="eccentric", train="sample",
         effects=(("speed_variation", {"acceleration": -0.7}),
@@ -825,6 +825,18 @@ identified from the ambient record, the train's static axle loads spread by the 
 `[track]` says, at the stated speed on the stated track.  With nothing hidden (the
 controls) it differs from the records only by the noise and the model-form error of a
 modal model against the finite-element one.
+
+How large that model-form error is: a modal model with the FE bridge's own modes
+(frequencies, damping, modal masses) and each axle load spread as by a rail on an elastic
+foundation (UIC60 pair, foundation modulus 1.43e8 N/m^2, kernel sampled every 0.05 m)
+differs from the noise-free `control` records by nMAE 0.25 / 0.13 / 0.16 (passages 1-3);
+its response is 17 % (21 m/s) to 5 % (45 m/s) larger, because the real rail on discrete
+sleepers, continuous over the abutment joint onto a softer embankment, smooths the entry
+and exit of every axle more than the kernel does, and it lacks the FE modes above 30 Hz.
+With point loads the same model is 5.8 times too large at 21 m/s; with the load shared
+25 / 50 / 25 % over three points moving with the axle, 2.2 times (three points 0.6 m
+apart act as a comb filter that passes the response near v / 0.6 Hz).  So a fair
+baseline for a ballasted track spreads each axle load with a finely sampled kernel.
 """
 
 
