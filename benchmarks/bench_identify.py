@@ -3,6 +3,7 @@
     python benchmarks/bench_identify.py              # everything (the 24 h stream writes ~1 GB to a temp dir)
     python benchmarks/bench_identify.py --no-stream  # only the side-by-side table
     python benchmarks/bench_identify.py --hours 2    # a shorter stream
+    python benchmarks/bench_identify.py --oma-scaling 5   # oma only: SSI-data, 6..96 channels
 
 Peers are benchmark-only extras (never imported by oma or its tests); install
 them next to oma, e.g. in a venv with ``--system-site-packages``::
@@ -270,6 +271,45 @@ def side_by_side(repeats):
     return rows
 
 
+def oma_scaling(minutes):
+    """oma alone: SSI-cov against SSI-data (Gram projection and tall-skinny QR) on the
+    12-channel record, and both over 6..96 channels (random combinations of the 12
+    sensors' signals plus 10 % noise; above 24 channels identify takes 8 references)."""
+    from oma.core import Record
+    from oma.identify import identify, ssi_data
+
+    f_true, z_true, _, names = system()
+    sim = Simulator(seed=2)
+    data = sim.chunk(int(minutes * 60 * FS))
+    rec = Record(data, fs=FS, channels=names)
+    orders = range(2, 121, 2)
+    print(f"\noma only, {minutes:g} min x 256 Hz, orders 2..120 (automatic settings)\n")
+    print("| case | wall [s] | modes (certain) |")
+    print("|---|---|---|")
+    for label, kw in (("12 ch ssi-cov", dict(method="ssi-cov")),
+                      ("12 ch ssi-data", dict(method="ssi-data"))):
+        t = time.perf_counter()
+        ms = identify(rec, orders=orders, **kw)
+        print(f"| {label} | {time.perf_counter() - t:.2f} | {ms.n_modes} "
+              f"({ms.certain().n_modes}) |")
+    for alg in ("gram", "qr"):
+        t = time.perf_counter()
+        ssi_data(rec, orders=orders, n_block_rows=24, algorithm=alg)
+        print(f"| 12 ch ssi_data poles only, algorithm={alg}, 24 block rows | "
+              f"{time.perf_counter() - t:.2f} | - |")
+    rng = np.random.default_rng(3)
+    for n_ch in (6, 12, 24, 48, 96):
+        mix = rng.standard_normal((n_ch, data.shape[0])) / np.sqrt(data.shape[0])
+        y = mix @ data
+        y += 0.1 * y.std(axis=1, keepdims=True) * rng.standard_normal(y.shape)
+        r = Record(y, fs=FS, channels=[f"c{k}" for k in range(n_ch)])
+        for method in ("ssi-cov", "ssi-data"):
+            t = time.perf_counter()
+            ms = identify(r, method=method, orders=orders)
+            print(f"| {n_ch} ch {method} | {time.perf_counter() - t:.2f} | {ms.n_modes} "
+                  f"({ms.certain().n_modes}) |")
+
+
 def peak_rss_mb():
     """Peak resident memory of this process, MB (VmHWM; ru_maxrss survives exec on Linux)."""
     try:
@@ -338,10 +378,17 @@ def main(argv=None):
     p.add_argument("--no-stream", action="store_true")
     p.add_argument("--hours", type=float, default=24.0)
     p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--oma-scaling", type=float, default=None, metavar="MINUTES",
+                   help="only oma: SSI-cov vs SSI-data and 6..96 channels on a record of "
+                        "MINUTES minutes")
     p.add_argument("--stream-only", action="store_true",
                    help="only the streaming run (the full run starts it in a fresh process so "
                         "that its peak memory is its own)")
     args = p.parse_args(argv)
+    if args.oma_scaling:
+        print("machine:", machine())
+        oma_scaling(args.oma_scaling)
+        return
     if args.stream_only:
         with tempfile.TemporaryDirectory() as d:
             stream(args.hours, d)

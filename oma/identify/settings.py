@@ -236,7 +236,7 @@ def select_ref_channels(record: Record, n: int = AUTO_REFS) -> list[str]:
 
 def block_rows_for(fs: float, f_low: float | None, max_order: int, n_refs: int,
                    n_channels: int, n_samples: int, *, periods: float = 2.0,
-                   max_columns: int = 1500) -> tuple[int, str]:
+                   max_columns: int = 600) -> tuple[int, str]:
     """Block rows for SSI-cov / ERA from the lowest frequency of interest.
 
     ``i = ceil(periods / 2 * fs / f_low)``: the 2i - 1 correlation lags span
