@@ -4,6 +4,7 @@ State-space methods return a :class:`~oma.core.PoleSet` over model orders:
 
 ssi_cov        covariance-driven SSI (block Hankel of correlations, one SVD)
 ssi_data       data-driven SSI (LQ projection of the data Hankel matrix)
+ssi_data_from_chunks   the same for a record read chunk by chunk (24 h and more)
 era            ERA on NExT correlations or a free decay (EMAC, MPC; ERA/DC option)
 okid_era       OKID (observer Markov parameters from input and output) then ERA
 
@@ -25,9 +26,9 @@ from .era import era
 from .fdd import FDDResult, efdd, fdd, fdd_svd, pick_peaks
 from .multisetup import merge_setups
 from .okid import okid_era, okid_markov
-from .ssi import ssi_cov, ssi_data
+from .ssi import ssi_cov, ssi_data, ssi_data_from_chunks
 from .stabilization import CLASS_NAMES, STABLE, STABLE_FREQUENCY, UNSTABLE, stabilization
 
-__all__ = ["ssi_cov", "ssi_data", "era", "stabilization", "select_modes", "cluster_poles",
+__all__ = ["ssi_cov", "ssi_data", "ssi_data_from_chunks", "era", "stabilization", "select_modes", "cluster_poles",
            "identify", "identify_poles", "METHODS", "fdd", "efdd", "fdd_svd", "FDDResult",
            "pick_peaks", "merge_setups", "okid_era", "okid_markov", "STABLE", "STABLE_FREQUENCY", "UNSTABLE", "CLASS_NAMES"]

@@ -29,7 +29,7 @@ from ._blas import single_blas_thread
 from ._common import (check_orders, check_record, default_block_rows, feasible_orders,
                       make_poleset, poles_of_realisations)
 
-__all__ = ["ssi_cov", "ssi_data"]
+__all__ = ["ssi_cov", "ssi_data", "ssi_data_from_chunks"]
 
 
 def _shift_realiser(u: np.ndarray, n_channels: int, n_max: int):
@@ -126,8 +126,6 @@ def _projection_by_gram(y: np.ndarray, rows: np.ndarray, i: int, n_cols: int):
     Returns ``L21`` (i l x i r), or None when ``G_pp`` is not numerically
     positive definite.
     """
-    from scipy.linalg import LinAlgError, cholesky, solve_triangular
-
     l_ = y.shape[0]
     r_ = rows.size
     n_off = 2 * i
@@ -137,34 +135,143 @@ def _projection_by_gram(y: np.ndarray, rows: np.ndarray, i: int, n_cols: int):
     base = yr[:, :j]
     for o in range(n_off):
         first[o] = base @ y[:, o:o + j].T
-    g_pp = np.empty((i * r_, i * r_))
-    g_fp = np.empty((i * l_, i * r_))
+    p = np.empty((i, n_off, r_, l_))
     head_r, head = yr[:, :n_off].T, y[:, :n_off].T
     tail_r, tail = yr[:, j:j + n_off].T, y[:, j:j + n_off].T
     for d in range(n_off):
         m = min(i, n_off - d)             # o1 = 0 .. m - 1 (past offsets only)
-        if m <= 0:
-            continue
         upd = (np.einsum("si,sj->sij", tail_r[:m - 1], tail[d:d + m - 1])
                - np.einsum("si,sj->sij", head_r[:m - 1], head[d:d + m - 1]))
         blocks = np.concatenate([first[d][None], first[d][None] + np.cumsum(upd, axis=0)])
         for o1 in range(m):
-            o2 = o1 + d
-            p = blocks[o1]                                   # P(o1, o2), r x l
+            p[o1, o1 + d] = blocks[o1]
+    return _l21_from_blocks(p, rows, i, j)
+
+
+def _l21_from_blocks(p: np.ndarray, rows: np.ndarray, i: int, n_cols: int):
+    """``L21`` from the blocks ``P(o1, o2)`` (o1 < i, o1 <= o2 < 2i) of the data Hankel's
+    Gram matrix (see :func:`_projection_by_gram`); None when ``G_pp`` is not positive
+    definite."""
+    from scipy.linalg import LinAlgError, cholesky, solve_triangular
+
+    r_, l_ = p.shape[2], p.shape[3]
+    g_pp = np.empty((i * r_, i * r_))
+    g_fp = np.empty((i * l_, i * r_))
+    for o1 in range(i):
+        for o2 in range(o1, 2 * i):
+            blk = p[o1, o2]
             if o2 < i:                                       # past-past
-                pp = p[:, rows]
+                pp = blk[:, rows]
                 g_pp[o1 * r_:(o1 + 1) * r_, o2 * r_:(o2 + 1) * r_] = pp
                 g_pp[o2 * r_:(o2 + 1) * r_, o1 * r_:(o1 + 1) * r_] = pp.T
             else:                                            # future-past
                 f = o2 - i
-                g_fp[f * l_:(f + 1) * l_, o1 * r_:(o1 + 1) * r_] = p.T
-    g_pp /= j
-    g_fp /= j
+                g_fp[f * l_:(f + 1) * l_, o1 * r_:(o1 + 1) * r_] = blk.T
+    g_pp /= n_cols
+    g_fp /= n_cols
     try:
         l11 = cholesky(g_pp, lower=True, check_finite=False)
     except LinAlgError:
         return None
     return solve_triangular(l11, g_fp.T, lower=True, check_finite=False).T
+
+
+def ssi_data_from_chunks(chunks, *, fs: float, n_block_rows: int, orders=range(2, 121, 2),
+                         channels=None, ref_channels=None, positions=None, directions=None,
+                         progress=None, svd: str = "auto") -> PoleSet:
+    """SSI-data of a record read chunk by chunk (e.g. 24 h from an HDF5 dataset).
+
+    The blocks ``P(o1, o2)`` of the data Hankel's Gram matrix (see
+    :func:`ssi_data`, algorithm 'gram') are the lagged sums of the whole record
+    (:func:`oma.signal.correlation_from_chunks`, which carries only the last
+    lags from chunk to chunk) minus the products at its first and last 2i
+    samples, which are kept aside; so the memory is that of one chunk, and the
+    poles equal those of :func:`ssi_data` on the whole record (to rounding).
+
+    Parameters
+    ----------
+    chunks : iterable of ndarray, each (n_channels, n_samples_chunk)
+        Consecutive pieces of the record.
+    fs : float
+        Sampling rate, Hz.
+    n_block_rows : int
+        Block rows i of the past and of the future.
+    orders, ref_channels, progress, svd
+        As :func:`ssi_data`.
+    channels, positions, directions : optional
+        Channel names (default ``ch0``, ...), sensor positions and directions.
+
+    Returns
+    -------
+    PoleSet
+        Method 'ssi-data'.
+    """
+    from ..signal.correlation import correlation_from_chunks
+
+    orders = check_orders(orders)
+    i = check_positive_int(n_block_rows, "n_block_rows", minimum=2)
+    n_off = 2 * i
+    keep = {"head": None, "tail": None, "sum": None, "n": 0}
+
+    def watch():
+        for c in chunks:
+            x = np.ascontiguousarray(c, dtype=np.float64)
+            if x.ndim != 2 or x.shape[1] == 0:
+                yield x
+                continue
+            keep["sum"] = x.sum(axis=1) if keep["sum"] is None else keep["sum"] + x.sum(axis=1)
+            keep["n"] += x.shape[1]
+            if keep["head"] is None:
+                keep["head"] = x[:, :n_off]
+            elif keep["head"].shape[1] < n_off:
+                keep["head"] = np.concatenate([keep["head"], x[:, :n_off]], axis=1)[:, :n_off]
+            t = x if keep["tail"] is None else np.concatenate([keep["tail"], x], axis=1)
+            keep["tail"] = t[:, -n_off:]
+            yield x
+
+    corr = correlation_from_chunks(watch(), fs=fs, max_lag=n_off - 1, channels=channels,
+                                   ref_channels=ref_channels, estimator="unbiased",
+                                   positions=positions, directions=directions)
+    n = keep["n"]
+    names = corr.channels
+    rows = np.array([names.index(c) for c in corr.ref_channels], dtype=np.int64)
+    l_, r_ = len(names), rows.size
+    j = n - 2 * i + 1
+    width = i * r_ + i * l_
+    if j < 2 * width:
+        raise ValueError(f"the chunks hold {n} samples; SSI-data with n_block_rows={i} on "
+                         f"{l_} channels ({r_} references) needs at least "
+                         f"{2 * width + 2 * i - 1}; use a longer record or fewer block rows")
+    mu = keep["sum"] / n
+    head = keep["head"] - mu[:, None]
+    tail = keep["tail"] - mu[:, None]          # samples n - 2i .. n - 1
+    # S_d[a, b] = sum_{s=0}^{n-1-d} y_a[s + d] y_ref_b[s]
+    sums = corr.values * (n - np.arange(n_off))[:, None, None]
+    p = np.empty((i, n_off, r_, l_))
+    for d in range(n_off):
+        for o1 in range(min(i, n_off - d)):
+            # keep s in [o1, o1 + J - 1]: drop s < o1 (head) and s >= o1 + J (tail)
+            blk = sums[d].T.copy()
+            for s_ in range(o1):
+                blk -= np.outer(head[rows, s_], head[:, s_ + d])
+            for s_ in range(o1 + j, n - d):
+                k = s_ - (n - n_off)
+                blk -= np.outer(tail[rows, k], tail[:, k + d])
+            p[o1, o1 + d] = blk
+    l21 = _l21_from_blocks(p, rows, i, j)
+    if l21 is None:
+        raise ValueError("the Gram matrix of the past block is not positive definite (the "
+                         "reference channels are linearly dependent); use other "
+                         "ref_channels or fewer block rows")
+    s, lam, shapes, ords, ind, used, note, disc = _poles_of_subspace(
+        l21, "projection matrix", orders, i, l_, fs, progress, svd)
+    meta = {"n_block_rows": i, "ref_channels": list(corr.ref_channels), "fs": fs,
+            "n_samples": n, "singular_values": s[:orders[-1] + 10].tolist(),
+            "orders_requested": orders.tolist(), "orders_used": used.tolist(),
+            "orders_note": note, "svd_discarded_energy": disc, "chunked": True,
+            "positions": np.asarray(corr.positions).tolist(),
+            "directions": list(corr.directions)}
+    return make_poleset(lam, shapes, ords, ind, names, "ssi-data", meta)
 
 
 def _prepare_corr(record, max_lag, ref_channels):
