@@ -22,6 +22,8 @@ import numpy as np
 
 from .._validation import check_fraction, check_positive
 from ..core import ModalSet
+from ..modal.criteria import mpc as _mpc
+from ..modal.criteria import mpd as _mpd
 from ._common import normalise_shapes
 
 __all__ = ["merge_setups"]
@@ -53,7 +55,9 @@ def merge_setups(setups: Sequence[ModalSet], references: Sequence[Sequence[str]]
     ModalSet
         Modes found in every setup; rows: the references (named as in the
         first setup), then each setup's roving channels.  ``meta['scale']``
-        holds the rescaling factors, ``meta['reference_mac']`` the MACs.
+        holds the rescaling factors, ``meta['reference_mac']`` the MACs;
+        ``quality`` is the worst class of the mode over the setups, ``mpc`` /
+        ``mpd`` those of the merged shape.
 
     Raises
     ------
@@ -96,11 +100,14 @@ def merge_setups(setups: Sequence[ModalSet], references: Sequence[Sequence[str]]
 
     base = setups[0]
     merged_f, merged_z, f_std, z_std, shapes, scales, macs = [], [], [], [], [], [], []
+    quality = []
+    rank = {"": 0, "certain": 1, "uncertain": 2, "suspect": 3}
     for m in range(base.n_modes):
         phi0 = base.shapes[:, m]
         r0 = phi0[ref_rows[0]]
         parts = [phi0[ref_rows[0]], phi0[rov_rows[0]]]
         fs_, zs_, sc, mc = [base.frequency_hz[m]], [base.damping_ratio[m]], [1.0 + 0j], [1.0]
+        qs = [base.quality[m]]
         ok = True
         for k in range(1, len(setups)):
             s = setups[k]
@@ -121,6 +128,7 @@ def merge_setups(setups: Sequence[ModalSet], references: Sequence[Sequence[str]]
             parts.append(alpha * s.shapes[rov_rows[k], best])
             fs_.append(s.frequency_hz[best])
             zs_.append(s.damping_ratio[best])
+            qs.append(s.quality[best])
             sc.append(alpha)
             mc.append(float(best_mac))
         if not ok:
@@ -132,6 +140,7 @@ def merge_setups(setups: Sequence[ModalSet], references: Sequence[Sequence[str]]
         shapes.append(np.concatenate(parts))
         scales.append([[float(np.real(a)), float(np.imag(a))] for a in sc])
         macs.append(mc)
+        quality.append(max(qs, key=lambda q: rank.get(q, 0)))      # the worst of the setups
     shp = (normalise_shapes(np.stack(shapes, axis=1)) if shapes
            else np.zeros((len(names), 0), dtype=complex))
     pos, dirs = [], []
@@ -141,6 +150,7 @@ def merge_setups(setups: Sequence[ModalSet], references: Sequence[Sequence[str]]
         dirs += [s.directions[i] for i in rows]
     return ModalSet(np.array(merged_f), np.array(merged_z), shp, names, np.array(pos), dirs,
                     np.array(f_std), np.array(z_std), None, None,
-                    method=f"merged:{base.method}",
+                    method=f"merged:{base.method}", mpc=_mpc(shp), mpd=_mpd(shp),
+                    quality=tuple(quality),
                     meta={"n_setups": len(setups), "references": references, "scale": scales,
                           "reference_mac": macs})
