@@ -225,8 +225,12 @@ class ModalSet:
         rows = [f"<oma.ModalSet: {self.n_modes} modes at {len(self.channels)} channels, "
                 f"method={self.method!r}>"]
         for i in range(self.n_modes):
-            rows.append(f"  {i + 1:2d}: {self.frequency_hz[i]:9.4f} Hz  "
-                        f"zeta={100 * self.damping_ratio[i]:6.3f} %")
+            fs_, zs = self.frequency_std[i], self.damping_std[i]
+            rows.append(f"  {i + 1:2d}: {self.frequency_hz[i]:9.4f} Hz"
+                        + (f" +- {fs_:.4f}" if np.isfinite(fs_) else "")
+                        + f"  zeta={100 * self.damping_ratio[i]:6.3f} %"
+                        + (f" +- {100 * zs:.3f}" if np.isfinite(zs) else "")
+                        + (f"  {self.quality[i]}" if self.quality[i] else ""))
         return "\n".join(rows)
 
     # ----------------------------------------------------------- persistence
