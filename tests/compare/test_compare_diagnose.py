@@ -19,6 +19,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _compare_scenario import baselines, measured  # noqa: E402
 
 
+def _softening(scale):
+    """Every frequency factor of traffic_stiffness at ``scale``."""
+    return {n: scale for n in get_effect("traffic_stiffness").parameter_names}
+
+
 @pytest.fixture(scope="module")
 def base():
     return baselines()
@@ -69,24 +74,27 @@ def test_history_and_figures(hidden_load):
 
 
 def test_error_history_of_two_added_effects(base):
-    truth = [with_effect(with_effect(m, "axle_load_scale", [1.1]), "traffic_stiffness", [0.96])
-             for m in base]
+    truth = [with_effect(with_effect(m, "axle_load_scale", [1.1]), "traffic_stiffness",
+                         _softening(0.96)) for m in base]
     meas = measured(truth, seed=5)
-    h = error_history(base, meas, [("axle_load_scale", [1.1]), ("traffic_stiffness", [0.96])])
+    h = error_history(base, meas, [("axle_load_scale", [1.1]),
+                                   ("traffic_stiffness", _softening(0.96))])
     assert h.labels == ("baseline", "+ axle_load_scale", "+ traffic_stiffness")
     v = h.values[:, 1]
     assert v[2] < 0.2 * v[0]
-    assert h.parameters[2] == {"frequency_scale": 0.96}
+    assert h.parameters[2] == _softening(0.96)
     assert h.to_dict()["steps"][1]["parameters"] == {"scale": 1.1}
 
 
 def test_hidden_traffic_stiffness(base):
-    meas = measured([with_effect(m, "traffic_stiffness", [0.95]) for m in base], seed=2)
+    meas = measured([with_effect(m, "traffic_stiffness", _softening(0.95)) for m in base],
+                    seed=2)
     d = diagnose(base, meas, candidates=["traffic_stiffness", "damping", "axle_load_scale",
                                          "speed_variation", "amplitude_dependent_damping"])
     assert d.verdict == "traffic_stiffness"
     top = d["traffic_stiffness"]
-    assert top.parameters["frequency_scale"] == pytest.approx(0.95, abs=0.005)
+    for v in top.parameters.values():
+        assert v == pytest.approx(0.95, abs=0.005)
     assert top.error_after["validation"] <= 0.5 * top.error_before["validation"]
 
 
@@ -184,9 +192,7 @@ def test_two_hidden_effects_are_added_in_turn(base):
     """Forward selection: both effects added, in one metric along the way, the first
     entry's error_before is the calibrated baseline's, the history shows every step."""
     truth = [with_effect(with_effect(m, "axle_load_scale", [1.2]), "traffic_stiffness",
-                         {"frequency_scale_1": 0.95, "frequency_scale_2": 0.95}
-                         if "frequency_scale_1" in get_effect("traffic_stiffness")
-                         .parameter_names else [0.95])
+                         _softening(0.95))
              for m in base]
     meas = measured(truth, seed=11)
     d = diagnose(base, meas, candidates=["axle_load_scale", "traffic_stiffness", "damping"],
