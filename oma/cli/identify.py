@@ -287,6 +287,16 @@ def run(args) -> int:
 
             fig, _ = plot_singular_values(fdd_svd(record), modes=modes)
         save_figure(fig, args.plot, dpi=110)
-    for f, z in zip(modes.frequency_hz, modes.damping_ratio):
-        say(f"  {f:10.4f} Hz  zeta {100 * z:6.3f} %")
+    import numpy as np
+
+    n = modes.n_modes
+    fstd = np.asarray(getattr(modes, "frequency_std", np.full(n, np.nan)), dtype=float)
+    zstd = np.asarray(getattr(modes, "damping_std", np.full(n, np.nan)), dtype=float)
+    mpc = np.asarray(getattr(modes, "mpc", np.full(n, np.nan)), dtype=float)
+    quality = tuple(getattr(modes, "quality", ()) or ("",) * n)
+    say("   f (Hz)    std f    zeta (%)  std zeta    MPC   poles  quality")
+    for k in range(n):
+        say(f"  {modes.frequency_hz[k]:8.4f}  {fstd[k]:7.4f}  {100 * modes.damping_ratio[k]:8.3f}"
+            f"  {100 * zstd[k]:8.3f}  {mpc[k]:5.2f}  {int(modes.n_poles[k]):5d}  "
+            f"{quality[k] or '-'}")
     return 0
