@@ -72,7 +72,12 @@ class DiagnoseOptions:
         Candidates refitted at each step after the first.
     none_factor, none_margin : float
         The calibrated baseline "matches within the noise" when its validation nMAE is
-        at most ``none_factor`` x noise floor + ``none_margin``.
+        at most ``none_factor`` x noise floor + ``none_margin``.  The margin (default
+        0.2) is the model-form error a modal baseline keeps against a real structure:
+        with the structure's own modes and the track's load spread, a modal model misses
+        a finite-element train-track-bridge simulation without any hidden effect by nMAE
+        0.13-0.25 (larger at low speed, where the rail on discrete sleepers smooths each
+        axle's entry more than a spread kernel does).
     compare_options : mapping or None
         Extra keywords of :func:`oma.compare.compare`.
     """
@@ -90,7 +95,7 @@ class DiagnoseOptions:
     max_parameters: int | None = None
     refit: int = 4
     none_factor: float = 1.5
-    none_margin: float = 0.1
+    none_margin: float = 0.2
     compare_options: Mapping | None = None
 
     @classmethod

@@ -34,17 +34,19 @@ def residual_location(comparison) -> str:
 
 
 def matches_within_noise(error: float, noise_floor: float, *, factor: float = 1.5,
-                         margin: float = 0.1) -> bool:
+                         margin: float = 0.2) -> bool:
     """True when an nMAE is what a perfect model would keep because of the noise:
     ``error <= factor * noise_floor + margin`` (the margin covers the identification
-    uncertainty of the modes; a missing noise floor counts as 0)."""
+    uncertainty of the modes and the model-form error of a modal model, nMAE 0.13-0.25
+    against a finite-element simulation with nothing hidden; a missing noise floor
+    counts as 0)."""
     fl = noise_floor if math.isfinite(noise_floor) else 0.0
     return bool(math.isfinite(error) and error <= factor * fl + margin)
 
 
 def decide_verdict(added: Sequence[str], baseline_errors: Mapping, noise_floors: Mapping,
                    baseline_comparisons: Mapping, *, factor: float = 1.5,
-                   margin: float = 0.1) -> tuple[str, str]:
+                   margin: float = 0.2) -> tuple[str, str]:
     """``(verdict, reason)`` from the effects added and the calibrated baseline.
 
     Parameters

@@ -124,17 +124,19 @@ def test_free_decay_evidence_from_a_damping_table():
 
 # ------------------------------------------------------------------ verdict / output
 def test_none_only_within_the_noise():
-    assert matches_within_noise(0.11, 0.01)            # 1.5 x 0.01 + 0.1 = 0.115
-    assert not matches_within_noise(0.12, 0.01)
+    assert matches_within_noise(0.21, 0.01)            # 1.5 x 0.01 + 0.2 = 0.215
+    assert not matches_within_noise(0.22, 0.01)
+    assert matches_within_noise(0.11, 0.01, margin=0.1)
+    assert not matches_within_noise(0.12, 0.01, margin=0.1)
     assert not matches_within_noise(float("nan"), 0.01)
-    assert matches_within_noise(0.09, float("nan"))
+    assert matches_within_noise(0.19, float("nan"))
 
 
 def test_decide_verdict():
     c = _comparison(1.0)
     assert decide_verdict(["axle_load_scale", "damping"], {"2": 0.9}, {"2": 0.01},
                           {"2": c}) == ("axle_load_scale", "")
-    assert decide_verdict([], {"2": 0.05}, {"2": 0.01}, {"2": c}) == ("none", "")
+    assert decide_verdict([], {"2": 0.15}, {"2": 0.01}, {"2": c}) == ("none", "")
     v, reason = decide_verdict([], {"2": 0.7, "3": 0.05}, {"2": 0.01, "3": 0.01},
                                {"2": c, "3": c})
     assert v == "unexplained"
