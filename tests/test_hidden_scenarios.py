@@ -36,69 +36,25 @@ VERDICTS = {"none", "unexplained", "not_diagnosed"}
 
 #: campaigns the diagnosis does not reach yet: case -> what was measured
 KNOWN_MISSES: dict[str, str] = {
-    'acela_vehicle_dynamics': (
-        "not measured before the last commit (each FE campaign takes 3-18 min on the shared "
-        "machine); every measured FE campaign's calibrated baseline misses by nMAE 0.3-1.6 "
-        "(the track's spread of the axle loads)"),
     'approach_and_damping_en57': (
         "measured on the FE campaign: verdict amplitude_dependent_damping (expected "
         "approach_transition); added ['amplitude_dependent_damping']; calibrated baseline "
-        "nMAE per passage 1: 3.33, 2: 2.81, 3: 1.59"),
-    'approach_transition': (
-        "not measured before the last commit (each FE campaign takes 3-18 min on the shared "
-        "machine); every measured FE campaign's calibrated baseline misses by nMAE 0.3-1.6 "
-        "(the track's spread of the axle loads)"),
+        "nMAE per passage 1: 1.47, 2: 1.89, 3: 0.78"),
     'axle_load_scale': (
-        "measured on the FE campaign: verdict unexplained (expected axle_load_scale); "
-        "calibrated baseline nMAE per passage 1: 1.14, 2: 0.32, 3: 0.39"),
-    'braking_and_eccentricity': (
-        "measured on the FE campaign: verdict unexplained (expected speed_variation); "
-        "calibrated baseline nMAE per passage 1: 1.29, 2: 0.56, 3: 1.03"),
-    'control': (
-        "measured on the FE campaign: verdict unexplained (expected none); calibrated "
-        "baseline nMAE per passage 1: 1.43, 2: 0.42, 3: 0.54"),
+        "measured on the FE campaign: validation nmae 0.207 -> 0.146 (not half); added "
+        "['axle_load_scale']; calibrated baseline nMAE per passage 1: 0.19, 2: 0.21, 3: 0.20"),
     'en57_vehicle_dynamics': (
-        "not measured before the last commit (each FE campaign takes 3-18 min on the shared "
-        "machine); every measured FE campaign's calibrated baseline misses by nMAE 0.3-1.6 "
-        "(the track's spread of the axle loads)"),
-    'inverted_sensor': (
-        "measured on the FE campaign: verdict unexplained (expected none); calibrated "
-        "baseline nMAE per passage 1: 1.39, 2: 0.45, 3: 0.54"),
-    'load_eccentricity': (
-        "measured on the FE campaign: validation nmae 0.508 -> 0.348 (not half); added "
-        "['load_eccentricity']; calibrated baseline nMAE per passage 1: 0.59, 2: 0.31, 3: "
-        "0.71"),
+        "measured on the FE campaign: validation nmae 0.304 -> 0.165 (not half); added "
+        "['vehicle_dynamics']; calibrated baseline nMAE per passage 1: 0.27, 2: 0.36, 3: 0.25"),
     'missing_mode': (
-        "not measured before the last commit (each FE campaign takes 3-18 min on the shared "
-        "machine); every measured FE campaign's calibrated baseline misses by nMAE 0.3-1.6 "
-        "(the track's spread of the axle loads)"),
-    'speed_variation_accelerating': (
-        "not measured before the last commit (each FE campaign takes 3-18 min on the shared "
-        "machine); every measured FE campaign's calibrated baseline misses by nMAE 0.3-1.6 "
-        "(the track's spread of the axle loads)"),
-    'track_irregularity': (
-        "not measured before the last commit (each FE campaign takes 3-18 min on the shared "
-        "machine); every measured FE campaign's calibrated baseline misses by nMAE 0.3-1.6 "
-        "(the track's spread of the axle loads)"),
-    'traffic_stiffness': (
-        "measured on the FE campaign: verdict load_eccentricity (expected traffic_stiffness);"
-        " added ['load_eccentricity', 'traffic_stiffness']; calibrated baseline nMAE per "
-        "passage 1: 1.18, 2: 0.87, 3: 1.64"),
+        "measured on the FE campaign: verdict unexplained (expected missing_mode); calibrated"
+        " baseline nMAE per passage 1: 0.59, 2: 0.55, 3: 0.70"),
     'traffic_stiffness_and_axle_load': (
-        "measured on the FE campaign: axle_load_scale not added; validation nmae 1.166 -> "
-        "0.852 (not half); added ['traffic_stiffness']; calibrated baseline nMAE per passage "
-        "1: 1.11, 2: 0.86, 3: 1.47"),
-    'twin_deck_traffic_stiffness': (
-        "not measured before the last commit (each FE campaign takes 3-18 min on the shared "
-        "machine); every measured FE campaign's calibrated baseline misses by nMAE 0.3-1.6 "
-        "(the track's spread of the axle loads)"),
+        "measured on the FE campaign: axle_load_scale not added; added ['traffic_stiffness'];"
+        " calibrated baseline nMAE per passage 1: 0.91, 2: 0.83, 3: 1.06"),
     'two_span_control': (
         "measured on the FE campaign: verdict unexplained (expected none); calibrated "
-        "baseline nMAE per passage 1: 1.31, 2: 0.85, 3: 0.66"),
-    'vehicle_dynamics': (
-        "not measured before the last commit (each FE campaign takes 3-18 min on the shared "
-        "machine); every measured FE campaign's calibrated baseline misses by nMAE 0.3-1.6 "
-        "(the track's spread of the axle loads)"),
+        "baseline nMAE per passage 1: 0.39, 2: 0.43, 3: 0.31"),
 }
 
 
