@@ -47,8 +47,10 @@ def test_baseline_reproduces_the_moving_force_passages(result):
 
 def test_baseline_says_how_the_loads_are_spread(result):
     j = result.to_json()
-    assert "sleepers" in j["baseline"]["description"]          # [track] default: ballasted
-    assert j["baseline"]["load_distribution"] in j["baseline"]["description"]
+    dist = j["baseline"]["load_distribution"]
+    assert dist and dist in j["baseline"]["description"]
+    # the sample scenario states point loads ([track] kind = "none")
+    assert result.scenario.track.kind == "none" and "point" in dist
     assert j["verdict"] == "not_diagnosed" and "--no-diagnose" in j["reason"]
     assert j["added"] == [] and j["ranking"] == []
     json.loads(result.json_text())                              # strict JSON
