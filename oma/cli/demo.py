@@ -227,7 +227,7 @@ def _pick_scenario(samples: Path, name: str | None) -> Path:
         choices = sorted(p.parent.name for p in hidden.glob("*/scenario.toml"))
         raise ValueError(f"--scenario {name!r}: neither a file nor a folder of {hidden}"
                          + (f"; choose one of {choices}" if choices else ""))
-    for preferred in ("vehicle_dynamics",):
+    for preferred in ("traffic_stiffness", "vehicle_dynamics"):
         cand = hidden / preferred / "scenario.toml"
         if cand.is_file():
             return cand

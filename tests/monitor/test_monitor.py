@@ -194,12 +194,12 @@ def test_an_output_folder_that_is_an_input_is_refused(campaign, capsys):
     assert err.startswith("oma monitor: error:") and "one of the inputs" in err
 
 
-def test_unreachable_scheduler_is_one_line_at_once(campaign, capsys):
+def test_unreachable_scheduler_is_one_line_at_once(campaign, capsys, tmp_path):
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]  # closed again: nothing listens there
     t = time.perf_counter()
-    assert main(["monitor", str(campaign["records"][0]), "--out", "unused",
+    assert main(["monitor", str(campaign["records"][0]), "--out", str(tmp_path / "unused"),
                  "--scheduler", f"tcp://127.0.0.1:{port}"]) == 2
     assert time.perf_counter() - t < 10
     err = capsys.readouterr().err.strip().splitlines()
