@@ -25,7 +25,8 @@ def _write_csv(record, path: Path) -> None:
     t = np.arange(record.n_samples) / record.fs
     table = np.column_stack([t, record.data.T])
     header = ",".join(["time", *record.channels])
-    np.savetxt(path, table, delimiter=",", header=header, comments="", fmt="%.6g")
+    np.savetxt(path, table, delimiter=",", header=header, comments="",
+               fmt=["%.6f"] + ["%.6g"] * record.n_channels)
 
 
 @pytest.fixture(scope="module")
