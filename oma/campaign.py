@@ -325,8 +325,17 @@ class CampaignResult:
         (NaN as None)."""
         modes = []
         if self.modes is not None:
-            for f, z in zip(self.modes.frequency_hz, self.modes.damping_ratio):
-                modes.append({"frequency_hz": _num(f), "damping_ratio": _num(z),
+            m = self.modes
+            n = m.n_modes
+            fstd = np.asarray(getattr(m, "frequency_std", np.full(n, np.nan)), dtype=float)
+            zstd = np.asarray(getattr(m, "damping_std", np.full(n, np.nan)), dtype=float)
+            mpc = np.asarray(getattr(m, "mpc", np.full(n, np.nan)), dtype=float)
+            quality = tuple(getattr(m, "quality", ()) or ("",) * n)
+            for k in range(n):
+                modes.append({"frequency_hz": _num(m.frequency_hz[k]),
+                              "damping_ratio": _num(m.damping_ratio[k]),
+                              "frequency_std": _num(fstd[k]), "damping_std": _num(zstd[k]),
+                              "mpc": _num(mpc[k]), "quality": quality[k] or None,
                               "source": "ambient"})
         else:
             for f, z in zip(self.bridge.frequency_hz, self.bridge.damping_ratio):
