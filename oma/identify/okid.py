@@ -237,15 +237,9 @@ def _jackknife(record, ins, outs, modes, p, rows, cols, k=8):
                 f_rep[j, m] = ps.frequency_hz[at][b]
                 z_rep[j, m] = ps.damping_ratio[at][b]
 
-    def jack(x):
-        out = np.full(x.shape[1], np.nan)
-        for m in range(x.shape[1]):
-            v = x[np.isfinite(x[:, m]), m]
-            if v.size >= 3:
-                out[m] = np.sqrt((v.size - 1) / v.size * np.sum((v - v.mean()) ** 2))
-        return out
+    from .uncertainty import jackknife_std
 
-    return {"frequency_std": jack(f_rep), "damping_std": jack(z_rep),
+    return {"frequency_std": jackknife_std(f_rep), "damping_std": jackknife_std(z_rep),
             "found": np.mean(np.isfinite(f_rep), axis=0), "n_segments": k}
 
 

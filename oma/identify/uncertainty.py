@@ -37,6 +37,20 @@ __all__ = ["jackknife_modes", "JACKKNIFE_SEGMENTS"]
 JACKKNIFE_SEGMENTS = 8
 
 
+
+def jackknife_std(x: np.ndarray) -> np.ndarray:
+    """Delete-one jackknife standard deviation of each column of ``x`` (replicates x columns).
+
+    ``sqrt((n - 1) / n * sum((x_j - mean)^2))`` over the finite replicates of each
+    column; NaN where fewer than 3 replicates are finite.
+    """
+    out = np.full(x.shape[1], np.nan)
+    for m in range(x.shape[1]):
+        v = x[np.isfinite(x[:, m]), m]
+        if v.size >= 3:
+            out[m] = np.sqrt((v.size - 1) / v.size * np.sum((v - v.mean()) ** 2))
+    return out
+
 def _segment_sums(y: np.ndarray, rows: np.ndarray, max_lag: int, k: int):
     """Lagged-product sums and pair counts of each of k segments."""
     n = y.shape[1]
@@ -141,13 +155,6 @@ def jackknife_modes(record: Record, modes: ModalSet, *, n_block_rows: int, ref_c
                     f_rep[j, m], z_rep[j, m] = f[b], z[b]
     found = np.mean(np.isfinite(f_rep), axis=0)
 
-    def jack(x):
-        out = np.full(x.shape[1], np.nan)
-        for m in range(x.shape[1]):
-            v = x[np.isfinite(x[:, m]), m]
-            if v.size >= 3:
-                out[m] = np.sqrt((v.size - 1) / v.size * np.sum((v - v.mean()) ** 2))
-        return out
-
-    return {"frequency_std": jack(f_rep), "damping_std": jack(z_rep), "found": found,
+    return {"frequency_std": jackknife_std(f_rep), "damping_std": jackknife_std(z_rep),
+            "found": found,
             "n_segments": k}
