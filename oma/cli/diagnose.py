@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import sys
 
-from ._common import (Progress, add_json, add_quiet_verbose, check_outputs, scenario_inputs,
-                      write_json_output)
+from ._common import (Progress, add_json, add_quiet_verbose, add_report, check_outputs,
+                      report_folder, scenario_inputs, write_json_output)
 
 
 def _passages(text):
@@ -24,8 +24,8 @@ def add_parser(sub):
                     "compare with every passage, add the missing physical effects in turn "
                     "(fit on some passages, validate on the others) and write the report.")
     p.add_argument("scenario", help="scenario TOML file")
-    p.add_argument("--report", metavar="DIR", default=None,
-                   help="folder for report.md, report.html and their figures (default: none)")
+    add_report(p, help="folder for report.md, report.html and their figures (created; a "
+                       "rerun replaces only oma's own files; default: none)")
     add_json(p, help="write the diagnosis JSON here ('-' for standard output; default: none)")
     p.add_argument("--method", default="ssi-cov",
                    help="identification method for the ambient record (default: ssi-cov)")
@@ -64,13 +64,26 @@ def run(args) -> int:
                   folders={"--report": args.report} if args.report else {})
     candidates = None if not args.effects else [e.strip() for e in args.effects.split(",")
                                                 if e.strip()]
-    result = run_campaign(scenario, method=args.method, diagnose=not args.no_diagnose,
-                          report_dir=args.report, json_path=None,
-                          fit_passage=args.fit, validation_passage=args.validate,
-                          candidates=candidates, progress=Progress(args.quiet))
-    summary = result.to_json()
-    if args.json:
-        write_json_output(args.json, summary)
+    def campaign(report_dir):
+        return run_campaign(scenario, method=args.method, diagnose=not args.no_diagnose,
+                            report_dir=report_dir, json_path=None,
+                            fit_passage=args.fit, validation_passage=args.validate,
+                            candidates=candidates, progress=Progress(args.quiet))
+
+    if args.report:
+        # an owned folder: a manifest of what oma wrote, stale files of an earlier run
+        # removed, a lock against a second run into the same folder
+        with report_folder(args) as rf:
+            result = campaign(rf.root)
+            summary = result.to_json()
+            if args.json:
+                write_json_output(args.json, summary)
+            rf.register_changed()
+    else:
+        result = campaign(None)
+        summary = result.to_json()
+        if args.json:
+            write_json_output(args.json, summary)
     if args.json == "-":
         return 0
     print(f"scenario: {args.scenario}")
