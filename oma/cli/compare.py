@@ -9,12 +9,11 @@ Adding effects one by one and watching the error is the loop a user drives by ha
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
-from ._common import (Progress, add_json, add_plot, add_quiet_verbose, check_outputs,
-                      save_figure, scenario_inputs, write_json_output)
+from ._common import (Progress, add_json, add_plot, add_quiet_verbose, add_report,
+                      check_outputs, report_folder, save_figure, scenario_inputs,
+                      write_json_output)
 
 
 def add_parser(sub):
@@ -32,8 +31,8 @@ def add_parser(sub):
                         "axle_load_scale:scale=1.1 (repeatable, applied in order; default: none)")
     add_plot(p, help="save the time overlay of the strongest sensor to this file "
                      "(default: none)")
-    p.add_argument("--report", default=None, metavar="DIR",
-                   help="write time/spectrum overlays and the residual map here (default: none)")
+    add_report(p, help="write time/spectrum overlays and the residual map here (created; a "
+                       "rerun replaces only oma's own files; default: none)")
     add_json(p, flag_compatible=True,
              help="write the comparison summary as JSON to FILE ('-' or a bare --json: "
                   "standard output; default: none)")
@@ -92,9 +91,9 @@ def run(args) -> int:
     simulated = campaign.simulate_passage(sc, model, args.passage)
     comp = campaign.compare_passage(sc, simulated, args.passage, modes_hz=bridge.frequency_hz)
     if args.report:
-        folder = Path(args.report)
-        folder.mkdir(parents=True, exist_ok=True)
-        campaign.comparison_figures(comp, folder, f"passage{args.passage}")
+        with report_folder(args) as rf:
+            campaign.comparison_figures(comp, rf.root, f"passage{args.passage}")
+            rf.register_changed()
     if args.plot:
         from ..plot.comparison import plot_time_overlay
 
