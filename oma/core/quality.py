@@ -172,7 +172,8 @@ def _clipped(x: np.ndarray, level: float, clip_run: int) -> tuple[int, int] | No
 
     Clipped: at least ``clip_run`` consecutive samples sit exactly at the channel's
     extreme, and the signal runs into that plateau (or out of it) with a step
-    larger than two quantisation steps.  A smooth peak resolved by a coarse
+    larger than two quantisation steps, or dwells there (10 samples or more) at least
+    ten times longer than at the next level.  A smooth peak resolved by a coarse
     converter stays within one quantum for a few samples and arrives there in
     single quanta; a clean signal reaches its extreme once.
     """
@@ -194,6 +195,16 @@ def _clipped(x: np.ndarray, level: float, clip_run: int) -> tuple[int, int] | No
             steps.append(abs(x[e0] - x[e0 - 1]))
         if not steps or max(steps) > 2.0 * q * (1 + 1e-9):
             return count, int(lengths.max())
+    # a plateau reached smoothly (a slow signal clipped by the converter, a quantised
+    # record): clipped when the channel dwells at its extreme far longer than at the
+    # level next to it.  A quantised peak dwells at its top level a few times longer
+    # than at the level below (the signal is slowest there); a clip, hundreds of times.
+    if count >= 10 and int(lengths.max()) >= clip_run:
+        other = x[x < level] if level >= np.median(x) else x[x > level]
+        if other.size:
+            nxt = other.max() if level >= np.median(x) else other.min()
+            if count >= 10 * max(int(np.count_nonzero(x == nxt)), 1):
+                return count, int(lengths.max())
     return None
 
 

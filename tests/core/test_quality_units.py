@@ -151,3 +151,16 @@ def test_with_layout_matching_nothing_is_an_error():
     lay = SensorLayout.from_rows([{"name": "Z9", "x": 1.0}])
     with pytest.raises(ValueError, match="matches no channel"):
         rec.with_layout(lay)
+
+
+def test_a_smooth_signal_clipped_without_a_step_is_clipped():
+    """A slow signal running gently into the converter's limit (no step into the plateau)
+    dwells there far longer than at the level below: clipped; a quantised record is not."""
+    from oma.core.quality import assess_quality
+
+    t = np.arange(60000) / 100.0
+    smooth = np.clip(np.round(np.sin(2 * np.pi * 0.2 * t) * 1e5) / 1e5, -0.5, 0.5)
+    assert [f.kind for f in assess_quality(smooth[None, :], ["A"]).flags] == ["clipped"]
+    q = 4 / 65536
+    amb = np.round(0.01 * np.random.default_rng(0).standard_normal(60000) / q) * q
+    assert assess_quality(amb[None, :], ["A"]).flags == ()
