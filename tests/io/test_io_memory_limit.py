@@ -138,3 +138,40 @@ def test_every_reader_under_a_memory_limit(tmp_path):
     assert "not enough memory" in out["hdf5 big, memory"][1]
     assert "declares" in out["mat v5 declared huge"][1] and "limit" in out["mat v5 declared huge"][1]
     assert "not enough memory" in out["gz bomb, memory"][1]
+
+
+def test_fuzzed_tdms_and_uff_under_a_memory_limit(tmp_path):
+    """Formats without compression: mutated headers (lengths, counts, types) of a valid file
+    never exhaust memory or crash the reader; each is read or refused with a ReadError."""
+    pytest.importorskip("nptdms")
+    pytest.importorskip("pyuff")
+    from oma.core import Record
+    from oma.io import write
+
+    rng = np.random.default_rng(20261215)
+    rec = Record(rng.standard_normal((3, 2048)), fs=256.0, channels=("A1", "A2", "A3"))
+    cases = []
+    for suffix in (".tdms", ".uff"):
+        good = tmp_path / f"good{suffix}"
+        write(rec, good)
+        data = good.read_bytes()
+        for k in range(25):
+            buf = bytearray(data)
+            head = min(len(buf), 600 if suffix == ".tdms" else 2000)
+            for _ in range(int(rng.integers(1, 6))):
+                i = int(rng.integers(0, head))
+                if suffix == ".tdms":
+                    buf[i] = int(rng.integers(0, 256))  # lengths, counts, type codes
+                else:
+                    buf[i] = int(rng.choice(np.frombuffer(b"0123456789 -+.E\n", np.uint8)))
+            path = tmp_path / f"fuzz{k}{suffix}"
+            path.write_bytes(bytes(buf))
+            cases.append(dict(name=path.name, path=str(path), options={"fs": 256.0}
+                              if suffix == ".uff" else {}))
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
+    proc = subprocess.run([sys.executable, "-c", CHILD, json.dumps(cases), str(HEADROOM)],
+                          capture_output=True, text=True, timeout=600, env=env)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    bad = {k: v for k, v in out.items() if v[0] not in ("read", "ReadError")}
+    assert not bad, bad
