@@ -90,8 +90,13 @@ _BEAM_REQUIRED = ("EI", "m", "zeta")
 _DECK_KEYS = ("name", "y")
 _SPAN_KEYS = ("length", "name")
 _SENSOR_KEYS = ("name", "x", "y", "z", "deck", "direction", "units", "sensitivity")
-_AMBIENT_KEYS = ("file",)
-_PASSAGE_KEYS = ("file", "speed", "t_entry", "direction", "track", "train", "acceleration")
+#: options of oma.io.read that a record table ([ambient], [[passages]]) may give for its file
+RECORD_READ_KEYS = ("fs", "format", "time_column", "time_unit", "decimal", "delimiter",
+                    "member", "variable", "dataset", "group", "fill_gaps", "resample",
+                    "max_bytes")
+_AMBIENT_KEYS = ("file",) + RECORD_READ_KEYS
+_PASSAGE_KEYS = ("file", "speed", "t_entry", "direction", "track", "train",
+                 "acceleration") + RECORD_READ_KEYS
 _PASSAGE_REQUIRED = ("file", "speed", "t_entry", "train")
 _TRACK_KEYS = ("deck", "y")
 
@@ -259,6 +264,9 @@ class Scenario:
     title, description : str
     track : TrackSpec
         The ``[track]`` table (default ballasted, sleepers 0.6 m apart).
+    read_options : mapping
+        Record file (absolute, as text) -> the :func:`oma.io.read` options its table gives
+        (``fs``, ``time_column``, ``decimal``, ``member``, ... :data:`RECORD_READ_KEYS`).
     """
 
     path: Path
@@ -271,6 +279,7 @@ class Scenario:
     description: str = ""
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
     track: TrackSpec = field(default_factory=TrackSpec)
+    read_options: Mapping = field(default_factory=dict)
 
     # ------------------------------------------------------------------ models
     @property
@@ -404,12 +413,13 @@ class Scenario:
         from .io import ReadError, read
 
         units = {s.name: s.units for s in self.sensors if s.units}
+        options = dict(self.read_options.get(key, {}))
         try:
-            rec = read(file, units=units)
+            rec = read(file, units=units, **options)
         except ReadError as exc:
             if "not in the file" not in str(exc):
                 raise
-            rec = read(file)  # to name the missing sensors
+            rec = read(file, **options)  # to name the missing sensors
         missing = [s for s in self.sensor_names if s not in rec.channels]
         if missing:
             raise self._err(where, f"record {file} has no channel for sensor(s) {missing} of "
@@ -763,6 +773,31 @@ def _parse_passages(c: _Ctx, lst, bridge: BridgeSpec) -> tuple:
     return tuple(out)
 
 
+def _read_options(c: _Ctx, table, where: str) -> dict:
+    """The :func:`oma.io.read` options a record table gives for its file, checked by type."""
+    out = {}
+    for key in RECORD_READ_KEYS:
+        if key not in table:
+            continue
+        v = table[key]
+        if key == "fs":
+            v = c.num(v, f"{where}.fs", unit="Hz", positive=True)
+        elif key == "fill_gaps":
+            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                raise c.err(f"{where}.fill_gaps", f"{v!r} must be a whole number of samples >= 0")
+        elif key == "resample":
+            if not isinstance(v, bool):
+                raise c.err(f"{where}.resample", f"{v!r} must be true or false")
+        elif key == "time_column":
+            if isinstance(v, bool) or not isinstance(v, (int, str)):
+                raise c.err(f"{where}.time_column", f"{v!r} must be a column name, a 0-based "
+                                                    "index, or \"none\"")
+        elif not isinstance(v, (str, int)) or isinstance(v, bool):
+            raise c.err(f"{where}.{key}", f"{v!r} must be a string")
+        out[key] = v
+    return out
+
+
 def _parse_trains(c: _Ctx, tables) -> dict:
     if tables is None:
         return {}
@@ -813,17 +848,22 @@ def load_scenario(path, *, check_records: bool = False) -> Scenario:
     bridge = _parse_bridge(c, doc.get("bridge"))
     sensors = _parse_sensors(c, doc.get("sensors"), bridge)
     ambient = None
+    read_options = {}
     if "ambient" in doc:
         c.keys(doc["ambient"], _AMBIENT_KEYS, "ambient", required=("file",))
         ambient = c.file(doc["ambient"]["file"], "ambient.file")
+        read_options[str(ambient)] = _read_options(c, doc["ambient"], "ambient")
     if ambient is None and bridge.beam is None:
         raise c.err("ambient", "give an [ambient] record to identify the modes from, or an "
                                "analytical [bridge.beam] (EI, m, zeta)")
     trains = _parse_trains(c, doc.get("trains"))
     passages = _parse_passages(c, doc.get("passages"), bridge)
+    for ps, table in zip(passages, doc.get("passages") or []):
+        read_options[str(ps.file)] = _read_options(c, table, f"passages[{ps.index}]")
     track = _parse_track(c, doc.get("track"))
     scen = Scenario(p, bridge, sensors, ambient, passages, trains,
-                    str(doc.get("title", "")), str(doc.get("description", "")), track=track)
+                    str(doc.get("title", "")), str(doc.get("description", "")), track=track,
+                    read_options=read_options)
     for ps in passages:
         if ps.train_name not in trains and ps.train_name.lower().replace("-", "_") not in CATALOGUE_NAMES:
             raise c.err(f"passages[{ps.index}].train",

@@ -459,3 +459,48 @@ def test_sensor_off_every_span_names_file_and_sensor(tmp_path):
 def test_implausible_inputs_refused_with_the_limit(tmp_path, old, new, message):
     with pytest.raises(ValueError, match=r"campaign\.toml: " + message):
         load_scenario(_setup(tmp_path, _edit(FULL, old, new)))
+
+
+# ------------------------------------------------------------------ read options of record tables
+_BEAM_SCENARIO = """
+[bridge]
+span = 15.0
+[bridge.beam]
+EI = 2.0e9
+m = 12000.0
+zeta = 0.02
+
+[[sensors]]
+name = "A1"
+x = 7.5
+
+[[passages]]
+file = "p1.txt"
+speed = 20.0
+t_entry = 0.5
+train = "t"
+{extra}
+
+[trains.t]
+[[trains.t.vehicles]]
+model = "moving_force"
+axle_positions = [0.0, -2.5]
+axle_loads = [1e5, 1e5]
+"""
+
+
+def test_record_tables_take_the_read_options(tmp_path):
+    # a logger export: no time column, decimal commas, semicolons
+    x = 0.001 * np.sin(2 * np.pi * 5 * np.arange(0, 8.0, 1 / 256))
+    (tmp_path / "p1.txt").write_text("A1\n" + "\n".join(f"{v:.6f}".replace(".", ",")
+                                                        for v in x) + "\n")
+    (tmp_path / "s.toml").write_text(_BEAM_SCENARIO.format(
+        extra='fs = 256.0\ndecimal = ","\ntime_column = "none"'))
+    s = load_scenario(tmp_path / "s.toml")
+    rec = s.read_passage(1)
+    assert rec.fs == 256.0 and rec.n_samples == x.size
+    assert_allclose(rec.data[0], np.round(x, 6), atol=1e-9)
+    bad = tmp_path / "bad.toml"
+    bad.write_text(_BEAM_SCENARIO.format(extra="fill_gaps = -1"))
+    with pytest.raises(ValueError, match=r"passages\[1\]\.fill_gaps"):
+        load_scenario(bad)
