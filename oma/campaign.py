@@ -573,7 +573,9 @@ def write_report(result: CampaignResult, folder) -> Path:
     lines.append("")
     for i, c in result.comparisons.items():
         sensor, names = comparison_figures(c, folder, f"passage{i}")
-        lines += [f"### Passage {i}: sensor {sensor}", ""]
+        lines += [f"### Passage {i}: sensor {sensor}", "",
+                  f"Sensor {sensor} is shown because it measured the largest response of this "
+                  "passage; `report.html` shows every sensor.", ""]
         lines += [f"![{title}]({name})\n" for title, name in
                   zip(("time overlay", "spectrum overlay", "residual map"), names)]
         if c.excluded:

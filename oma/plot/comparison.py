@@ -8,6 +8,7 @@ __all__ = ["plot_time_overlay", "plot_spectrum_overlay", "plot_residual_spectrog
            "plot_residual_map"]
 
 _PHASE_COLOURS = {"approach": "0.9", "forced": "#fde8c8", "free": "#dcebf7"}
+_PHASE_WORDS = {"approach": "approach", "forced": "train on the bridge", "free": "free decay"}
 
 
 def _axes(ax, n, *, sharex=True):
@@ -36,9 +37,11 @@ def _sensors(comparison, sensor):
 
 
 def _shade_phases(ax, comparison):
+    """Shade the phases; each shading carries a legend label (its phase in words)."""
     for name, (a, b) in comparison.phases.items():
         if name in _PHASE_COLOURS:
-            ax.axvspan(a, b, color=_PHASE_COLOURS[name], zorder=0, lw=0)
+            ax.axvspan(a, b, color=_PHASE_COLOURS[name], zorder=0, lw=0,
+                       label=_PHASE_WORDS[name])
 
 
 def plot_time_overlay(comparison, sensor=None, *, ax=None, show_residual=False):
@@ -66,7 +69,7 @@ def plot_time_overlay(comparison, sensor=None, *, ax=None, show_residual=False):
         nd = comparison.metric("nmae_dtw", "response")[k]
         a.set_title(f"{s}: nMAE {nm:.2f}, after DTW {nd:.2f}", fontsize=9, loc="left")
         a.set_ylabel(comparison.measured.units[i])
-    axes[0].legend(loc="upper right", fontsize=8, ncol=3)
+    axes[0].legend(loc="upper right", fontsize=8, ncol=5)
     axes[len(names) - 1].set_xlabel("time (s)")
     return fig, axes
 
@@ -87,12 +90,19 @@ def plot_spectrum_overlay(comparison, sensor=None, *, phase="response", ax=None,
         keep = f <= top
         a.plot(f[keep], am[keep], color="k", lw=0.8, label="measured")
         a.plot(f[keep], asim[keep], color="C3", lw=0.8, label="simulated")
-        for fm in comparison.modes_hz:
+        for j, fm in enumerate(comparison.modes_hz):
             a.axvline(fm, color="0.6", lw=0.6, ls="--")
-        for name, fp in comparison.passing_frequencies.items():
+            a.text(fm, 0.99, f" mode {j + 1}\n {fm:.2f} Hz", transform=a.get_xaxis_transform(),
+                   fontsize=6.5, color="0.35", va="top", ha="left")
+        # passing frequencies: labels on separate rows from the bottom, so that close ones
+        # (car and bogie) never overlap
+        passing = sorted((fp, name) for name, fp in comparison.passing_frequencies.items()
+                         if np.isfinite(fp) and fp <= top)
+        for k, (fp, name) in enumerate(passing):
             a.axvline(fp, color="C2", lw=0.6, ls=":")
-            a.text(fp, 1.0, name, transform=a.get_xaxis_transform(), fontsize=7, color="C2",
-                   va="top")
+            a.text(fp, 0.02 + 0.09 * k, f" {name} {fp:.2f} Hz",
+                   transform=a.get_xaxis_transform(), fontsize=6.5, color="C2", va="bottom",
+                   ha="left")
         if log:
             a.set_yscale("log")
         a.set_title(f"{s}: amplitude spectrum ({phase})", fontsize=9, loc="left")
@@ -151,8 +161,8 @@ def plot_residual_map(residual_map, *, ax=None, annotate=True):
     else:
         fig = ax.figure
     im = ax.imshow(grid * 100, aspect="auto", cmap="viridis", vmin=0)
-    ax.set_xticks(range(n_b), [b.name for b in rmap.bands], rotation=35, ha="right",
-                  fontsize=8)
+    ax.set_xticks(range(n_b), [f"{b.name}\n{b.low:.1f}-{b.high:.1f} Hz" for b in rmap.bands],
+                  rotation=35, ha="right", fontsize=8)
     ax.set_yticks(range(len(labels)), labels, fontsize=8)
     for k in range(1, n_p):
         ax.axhline(k * n_s - 0.5, color="w", lw=1.5)
