@@ -287,3 +287,16 @@ def test_help_shows_every_option_with_its_default(capsys):
                 "--workers", "--method", "--resume", "--quiet", "--verbose"):
         assert opt in text
     assert "(default: ssi-cov)" in text and "--workers N" in text
+
+
+def test_monitoring_report_opens_in_chromium(monitored):
+    """report.html in a real browser: no console error, every figure drawn with a size."""
+    sys.path.insert(0, str(ROOT / "tests"))
+    from browser.chromium import inspect_report
+
+    seen = inspect_report(monitored["out"] / "report.html", "monitoring_report.png")
+    assert seen["errors"] == []
+    assert len(seen["images"]) >= 3
+    for alt, w, h in seen["images"]:
+        assert w > 300 and h > 150, (alt, w, h)
+    assert seen["screenshot"].stat().st_size > 20_000
