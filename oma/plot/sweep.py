@@ -51,8 +51,21 @@ def plot_sweep(result, *, ax=None, frequencies=None, spacing=None, orders=(1, 2,
         fig = ax.figure
     v = result.speeds * k
     y = result.max_acceleration if quantity == "acceleration" else result.max_displacement * 1e3
+    # points with the same curve (symmetric positions) are drawn once under one legend
+    # entry naming them all, so that no legend entry stands for a hidden curve
+    groups = []
     for i, name in enumerate(result.points):
-        ax.plot(v, y[:, i], lw=1.2, label=str(name))
+        for g in groups:
+            ref = y[:, g[0]]
+            if np.allclose(y[:, i], ref, rtol=1e-6, atol=1e-12 * max(1.0, np.nanmax(np.abs(ref)))):
+                g.append(i)
+                break
+        else:
+            groups.append([i])
+    styles = ("-", "--", "-.", ":")
+    for k, g in enumerate(groups):
+        ax.plot(v, y[:, g[0]], lw=1.2, ls=styles[(k // 10) % len(styles)],
+                label=" = ".join(str(result.points[i]) for i in g))
     unit = "m/s$^2$" if quantity == "acceleration" else "mm"
     ax.set_xlabel(f"speed ({speed_unit})")
     ax.set_ylabel(f"max |{quantity}| ({unit})")

@@ -49,6 +49,15 @@ def test_sweep_result_and_figure():
     assert ax.get_xlabel() == "speed (km/h)"
     assert any(abs(line.get_ydata()[0] - 3.5) < 1e-12 for line in ax.get_lines()
                if len(line.get_ydata()) == 2)
+    # the default points at L/4 and 3L/4 have the same curve: one legend entry names both,
+    # and every legend entry has a visible curve of its own
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    curves = [line for line in ax.get_lines() if len(line.get_ydata()) == len(res.speeds)]
+    assert len(labels) == len(curves) + 1  # + the limit line
+    for i in range(len(curves)):
+        for j in range(i + 1, len(curves)):
+            assert not np.allclose(curves[i].get_ydata(), curves[j].get_ydata())
+    assert sum(" = " in t for t in labels) == (len(res.points) - len(curves) > 0)
     with pytest.raises(ValueError, match="speed_unit"):
         plot_sweep(res, speed_unit="mph")
     with pytest.raises(ValueError, match="speeds must be finite and > 0"):
@@ -107,3 +116,18 @@ def test_sweep_matches_simulate_at_one_speed():
     sim = simulate(PassageModel(b, tr, v), fs=1 / dt, duration=dur, sensors=[("mid", 7.5, 0.0)],
                    dt=dt)
     assert np.abs(sim.record.data).max() == pytest.approx(res.max_acceleration[0, 0], rel=2e-3)
+
+
+def test_sweep_figure_draws_coinciding_curves_once():
+    from types import SimpleNamespace
+
+    from oma.plot.sweep import plot_sweep
+
+    v = np.linspace(20, 100, 41)
+    y = np.column_stack([np.sin(v / 10) ** 2, np.sin(v / 10) ** 2, np.cos(v / 10) ** 2])
+    res = SimpleNamespace(speeds=v, max_acceleration=y, points=("A", "B", "C"), train="t",
+                          bridge=SimpleNamespace(n_modes=2, frequency_hz=np.array([3.0])),
+                          meta={})
+    fig, ax = plot_sweep(res, limit=None)
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert labels == ["A = B", "C"]
