@@ -46,8 +46,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="record files in any format oma reads (a shell glob is fine); the start "
                         "of each from its time stamps / t0, else from a file name such as "
                         "2026-01-10T04-00.csv.gz")
-    p.add_argument("-o", "--out", metavar="DIR", required=True,
-                   help="output folder (created)")
+    p.add_argument("--out", "--report", dest="out", metavar="DIR", required=True,
+                   help="output folder, a report folder of the convention: modes.parquet, "
+                        "records.parquet, report.html and its figures (created)")
     p.add_argument("--temperature", metavar="FILE", default=None,
                    help="CSV with columns time (ISO) and temperature_degC, matched to each "
                         "record's start (default: none, output-only model)")
