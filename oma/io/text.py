@@ -920,6 +920,17 @@ def _name_headerless(raw: Raw, options: dict) -> None:
         options.pop("channels")
 
 
+def _read_text_raw(path, data, source, max_bytes, options):
+    """The parsed table of a text record (bytes, a file or a source), channels named."""
+    limit = resolve_max_bytes(max_bytes)
+    opts = _text_opts(options)
+    if source is None:
+        source = _bytes_source(data, path, limit) if data is not None else _file_source(path, limit)
+    raw = _parse_source(source, path, opts, fs_hint=options.get("fs"))
+    _name_headerless(raw, options)
+    return raw
+
+
 def read_csv(path, data: bytes | None = None, *, source: _Source | None = None, max_bytes=None,
              **options):
     """Read a delimited text record (see the module docstring for what is understood).
@@ -927,12 +938,7 @@ def read_csv(path, data: bytes | None = None, *, source: _Source | None = None, 
     A file without a header row names its channels ``ch0``, ``ch1``, ...; pass
     ``channels=[...]`` with one name per data column to name them instead.
     """
-    limit = resolve_max_bytes(max_bytes)
-    opts = _text_opts(options)
-    if source is None:
-        source = _bytes_source(data, path, limit) if data is not None else _file_source(path, limit)
-    raw = _parse_source(source, path, opts, fs_hint=options.get("fs"))
-    _name_headerless(raw, options)
+    raw = _read_text_raw(path, data, source, max_bytes, options)
     return finish(raw, fmt="csv", **options)
 
 
@@ -942,12 +948,7 @@ def read_ascii(path, data: bytes | None = None, *, source: _Source | None = None
 
     Heritage Court Tower setups, for example: ``read("dherita1.asc", fs=40.0)``.
     """
-    limit = resolve_max_bytes(max_bytes)
-    opts = _text_opts(options)
-    if source is None:
-        source = _bytes_source(data, path, limit) if data is not None else _file_source(path, limit)
-    raw = _parse_source(source, path, opts, fs_hint=options.get("fs"))
-    _name_headerless(raw, options)
+    raw = _read_text_raw(path, data, source, max_bytes, options)
     if raw.time is None and raw.fs is None and options.get("fs") is None:
         raise ReadError("a plain ASCII matrix does not store its sampling rate; pass fs=<Hz>, "
                         "e.g. read(path, fs=40.0)", path)
