@@ -109,7 +109,7 @@ REAL = [("htc_heritage_court_tower/dherita1.asc", ["--fs", "40"], 40.0, 6, 13108
 def test_info_json_on_real_records(rel, extra, fs, n_ch, n, capsys):
     path = REALDATA / rel
     if not path.exists():
-        pytest.skip(f"real data not available: {path} is absent (see ../shared/realdata/README.md)")
+        pytest.skip(f"real data not available: {path.name} is absent (public records are optional)")
     assert main(["info", "--json", *extra, str(path)]) == 0
     (o,) = _json_lines(capsys)
     assert o["fs"] == pytest.approx(fs)
