@@ -506,11 +506,9 @@ def run_campaign(scenario, *, method: str = "ssi-cov", diagnose: bool = True,
 # ------------------------------------------------------------------ report
 def _save(fig, path: Path, dpi: int = 110) -> None:
     """Save a matplotlib Figure (made without pyplot) as PNG."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from .plot._figure import with_canvas
 
-    if fig.canvas is None or not hasattr(fig.canvas, "print_figure"):
-        FigureCanvasAgg(fig)
-    fig.savefig(path, dpi=dpi, bbox_inches="tight")
+    with_canvas(fig).savefig(path, dpi=dpi, bbox_inches="tight")
 
 
 def write_report(result: CampaignResult, folder) -> Path:

@@ -366,11 +366,9 @@ def save_figure(fig, path, *, dpi=110) -> str:
     calls ``matplotlib.use``.
     """
     from .._output import atomic_path
+    from ..plot._figure import with_canvas
 
-    if fig.canvas is None or type(fig.canvas).__name__ == "FigureCanvasBase":
-        from matplotlib.backends.backend_agg import FigureCanvasAgg
-
-        FigureCanvasAgg(fig)
+    with_canvas(fig)
     with atomic_path(path) as tmp:
         fmt = str(path).rsplit(".", 1)[-1].lower() if "." in str(path) else "png"
         fig.savefig(tmp, dpi=dpi, format=fmt)

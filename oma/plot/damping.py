@@ -6,21 +6,14 @@ from pathlib import Path
 
 import numpy as np
 
+from ._figure import agg_figure
+
 __all__ = ["plot_decay_fit", "plot_passage_damping", "plot_segments", "plot_amplitude_law"]
-
-
-def _figure(**kw):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(**kw)
-    FigureCanvasAgg(fig)
-    return fig
 
 
 def _axes(ax, **kw):
     if ax is None:
-        fig = _figure(**kw)
+        fig = agg_figure(**kw)
         return fig, fig.add_subplot(1, 1, 1)
     return ax.figure, ax
 
@@ -90,7 +83,7 @@ def plot_passage_damping(results, *, max_modes: int = 6, figsize=None):
     if not isinstance(results, (list, tuple)):
         results = [results]
     n_col = max(1, min(max_modes, max(len(r.estimates) for r in results)))
-    fig = _figure(figsize=figsize or (3.6 * n_col, 2.6 * len(results)))
+    fig = agg_figure(figsize=figsize or (3.6 * n_col, 2.6 * len(results)))
     axes = np.array(fig.subplots(len(results), n_col, squeeze=False))
     for i, res in enumerate(results):
         label = Path(res.name).name if res.name else f"passage {i + 1}"

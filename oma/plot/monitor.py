@@ -7,9 +7,9 @@ return a :class:`matplotlib.figure.Figure` (no pyplot, no global state).
 
 from __future__ import annotations
 
-import io
-
 import numpy as np
+
+from ._figure import agg_figure, png_bytes
 
 __all__ = ["plot_frequency_time", "plot_frequency_temperature", "plot_novelty", "figure_png"]
 
@@ -19,9 +19,7 @@ _ALARM = "#d62728"
 
 
 def _figure(n_rows, width=8.0, height=1.9):
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(width, max(2.6, height * n_rows + 0.8)))
+    fig = agg_figure(figsize=(width, max(2.6, height * n_rows + 0.8)))
     axes = fig.subplots(n_rows, 1, sharex=True, squeeze=False)[:, 0]
     return fig, axes
 
@@ -139,9 +137,4 @@ def plot_novelty(records):
 
 def figure_png(fig, dpi: int = 90) -> bytes:
     """The figure as PNG bytes (Agg canvas, no pyplot)."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-
-    FigureCanvasAgg(fig)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi)
-    return buf.getvalue()
+    return png_bytes(fig, dpi=dpi)

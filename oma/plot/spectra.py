@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._figure import agg_figure
+
 __all__ = ["plot_spectrum", "plot_singular_values", "mode_lines", "new_figure"]
 
 #: line style of a mode by its quality class ('' = not assessed)
@@ -14,11 +16,7 @@ MODE_STYLE = {"": dict(color="tab:red", ls="-"), "certain": dict(color="tab:red"
 
 def new_figure(figsize, nrows: int = 1, ncols: int = 1, **subplot_kw):
     """A Figure with an Agg canvas and constrained layout (no pyplot state); (fig, axes)."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=figsize, layout="constrained")
-    FigureCanvasAgg(fig)
+    fig = agg_figure(figsize=figsize, layout="constrained")
     axes = fig.subplots(nrows, ncols, **subplot_kw)
     return fig, axes
 

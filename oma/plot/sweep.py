@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._figure import agg_figure
+
 __all__ = ["plot_sweep"]
 
 _UNITS = {"km/h": 3.6, "m/s": 1.0}
@@ -41,11 +43,7 @@ def plot_sweep(result, *, ax=None, frequencies=None, spacing=None, orders=(1, 2,
         raise ValueError(f"quantity={quantity!r} must be 'acceleration' or 'displacement'")
     k = _UNITS[speed_unit]
     if ax is None:
-        from matplotlib.backends.backend_agg import FigureCanvasAgg
-        from matplotlib.figure import Figure
-
-        fig = Figure(figsize=(8, 4.2), layout="constrained")
-        FigureCanvasAgg(fig)
+        fig = agg_figure(figsize=(8, 4.2), layout="constrained")
         ax = fig.add_subplot()
     else:
         fig = ax.figure
