@@ -20,6 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ._output import atomic_write_text
+
 __all__ = ["write_html_report", "verdict_sentence", "next_step_commands", "html_page"]
 
 #: what separates one effect from the others: the measurement that tells them apart
@@ -73,7 +75,7 @@ def _units(effect: str) -> dict:
         from .sim.effects import get_effect
 
         return {p.name: p.units for p in get_effect(effect).parameters}
-    except Exception:  # an effect outside the library: no units to show
+    except (KeyError, ValueError):  # an effect outside the library: no units to show
         return {}
 
 
@@ -81,19 +83,10 @@ def _params_text(effect: str, params: dict) -> str:
     units = _units(effect)
     parts = []
     for k, v in (params or {}).items():
-        u = units.get(k) or _guess_units(k)
+        u = units.get(k, "-")  # per-mode factors beyond the listed ones are ratios too
         u = "" if u in ("-", "") else f" {u}"
         parts.append(f"{k} = {_num(v, '{:.4g}')}{u}")
     return ", ".join(parts)
-
-
-def _guess_units(name: str) -> str:
-    if name.endswith("_hz"):
-        return "Hz"
-    if name.startswith("frequency_scale") or name.endswith("scale"):
-        return "-"
-    return {"depth": "m", "eccentricity": "m", "acceleration": "m/s^2",
-            "coefficient": "(m/s^2)^-1"}.get(name, "-")
 
 
 def verdict_sentence(doc: dict) -> str:
@@ -382,9 +375,7 @@ def write_html_report(result, path) -> Path:
     doc = result.to_json()
     path = Path(path)
     html_text = render_html_report(doc, result.comparisons, scenario=result.scenario)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(html_text, encoding="utf-8")
-    tmp.replace(path)
+    atomic_write_text(path, html_text)
     return path
 
 
