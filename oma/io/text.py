@@ -40,8 +40,10 @@ What the reader understands
 - a file cut inside its last row (too few fields, or no final line break and a
   last value shorter than every other of its column) is an error naming the line.
 
-Large files are parsed by pandas' C parser in chunks of rows, straight into
-float64 arrays: a file takes about twice its float64 size in memory at the peak
+Large files are parsed in blocks of rows straight into float64 arrays, by
+numpy's C parser when the file holds numbers only with a decimal point (no
+pandas import), else by pandas' C parser: a file takes about twice its float64
+size in memory at the peak
 (files, archive members and gzip streams larger than the read limit,
 ``max_bytes=``, are refused while streaming, see :mod:`oma.io._limits`).
 """
@@ -764,39 +766,133 @@ def _rows_hint(src: "_Source", head_rows: list[str], head_bytes: int) -> int | N
     return int(max(0, size - head_bytes) / max(per_row, 1.0) * 1.02) + 64
 
 
+def _head_spec(fh: _Limited, path, opts: dict, fs_hint):
+    """Read the first rows of ``fh``, analyse them, put back what is data.
+
+    Returns ``(spec, enc, rows, linenos, k0, header_end)``.
+    """
+    head, enc = _read_head(fh, path)
+    meta_kv: dict = {}
+    rows, linenos = [], []
+    offset, header_end = 0, 0
+    parts = head.split(b"\n")
+    if parts and parts[-1] == b"":
+        parts.pop()
+    for k, bl in enumerate(parts, start=1):
+        offset += len(bl) + 1
+        s = bl.decode(enc, "replace").strip()
+        if s and not s.startswith("#"):
+            rows.append(bl.decode(enc, "replace").rstrip("\r\n"))
+            linenos.append(k)
+            if len(rows) == 1:
+                header_end = offset
+        elif s.startswith("#") and len(rows) < 2:
+            _scan_comment(s, k, meta_kv, path)
+    if rows:
+        rows[0] = rows[0].lstrip("\ufeff")
+    spec, k0 = _analyse(rows, linenos, meta_kv, path, fs_hint=fs_hint, **opts)
+    if spec.sep is not None and len(spec.sep) != 1:
+        raise _Fallback
+    fh.unread(head[header_end:] if k0 == 1 else head)
+    return spec, enc, rows, linenos, k0, header_end, head
+
+
+def _finish_fast(src, fh, path, spec, enc, store, linenos, k0, t0):
+    """The checks after the last row (a cut last line), then the Raw."""
+    if store.n == 0:
+        raise _Fallback
+    tail = fh.tail
+    lineno = fh.newlines + (0 if tail.endswith(b"\n") else 1)
+    if tail and tail[-1:] not in (b"\n", b"\r"):
+        lines_tail = tail.decode(enc, "replace").splitlines()
+        good = [ln for ln in lines_tail[1:-1] if ln.strip() and not ln.lstrip().startswith("#")]
+        if good:
+            _check_last_field(lines_tail[-1].rstrip("\r\n"), good[-100:], spec, lineno, path)
+    n = store.n
+    data, time = store.result()
+    lines = None
+    if k0 < len(linenos) and lineno - linenos[k0] + 1 == n:  # no comment or blank line inside
+        lines = _LineMap(linenos[k0], n)
+    return _make_raw(spec, path, data, time, t0, lines)
+
+
+#: bytes of text parsed by numpy at a time (cut at a line break)
+_NUMPY_BLOCK = 8 << 20
+_DATA_LINE = re.compile(rb"^[ \t]*[^#\s]", re.M)
+
+
+def _parse_numpy(src: _Source, path, opts: dict, fs_hint=None) -> Raw:
+    """numpy's C parser (:func:`numpy.loadtxt`) block by block straight into float64 arrays.
+
+    For the common file: numbers only (no date-time column), decimal point, one
+    field per column.  Anything else, or any irregular cell, raises _Fallback
+    (then pandas' parser, then the line-by-line reference path).  numpy is
+    already loaded, pandas takes a third of a second to import.
+    """
+    fh = src.open()
+    reading = False
+    try:
+        spec, enc, rows, linenos, k0, header_end, head = _head_spec(fh, path, opts, fs_hint)
+        if (spec.decimal != "." or spec.nfields != spec.ncol or k0 > 1
+                or (spec.tcol is not None and spec.datetime)
+                or (k0 == 0 and head.startswith(b"\xef\xbb\xbf"))):
+            raise _Fallback
+        data_cols = [j for j in range(spec.ncol) if j != spec.tcol]
+        store = _Columns(len(data_cols), _rows_hint(src, rows[k0:], header_end),
+                         spec.tcol is not None)
+        kw = {"delimiter": spec.sep, "comments": "#", "ndmin": 2, "dtype": np.float64}
+        if spec.sep is not None:
+            kw["quotechar"] = '"'
+        rest = b""
+        while True:
+            reading = True
+            chunk = fh.read(_NUMPY_BLOCK)
+            reading = False
+            if chunk:
+                buf = rest + chunk
+                cut = buf.rfind(b"\n") + 1
+                if cut == 0:
+                    rest = buf
+                    continue
+                text, rest = buf[:cut], buf[cut:]
+            else:
+                text, rest = rest, b""
+            if _DATA_LINE.search(text):
+                arr = np.loadtxt(io.StringIO(text.decode(enc)), **kw)
+                if arr.shape[1] != spec.ncol or np.isnan(arr).any():
+                    raise _Fallback
+                tv = None
+                if spec.tcol is not None:
+                    tv = arr[:, spec.tcol] * spec.time_factor
+                    block = arr[:, data_cols]
+                else:
+                    block = arr
+                store.add(block, tv)
+                del arr, block, tv
+            if not chunk:
+                break
+        return _finish_fast(src, fh, path, spec, enc, store, linenos, k0, None)
+    except ReadError:
+        if reading:   # the read limit, a truncated archive: the same for every parser
+            raise
+        raise _Fallback from None
+    except (ValueError, TypeError, OverflowError, UnicodeDecodeError, IndexError):
+        raise _Fallback from None
+    finally:
+        fh.close()
+
+
 def _parse_fast(src: _Source, path, *, delimiter=None, header=None, time_column=None,
                 time_unit=None, decimal=None, fs_hint=None) -> Raw:
     """Chunked pandas C parser straight into float64 arrays; _Fallback on anything irregular."""
     import pandas as pd
 
+    opts = {"delimiter": delimiter, "header": header, "time_column": time_column,
+            "time_unit": time_unit, "decimal": decimal}
     fh = src.open()
     store = None
     try:
-        head, enc = _read_head(fh, path)
-        meta_kv: dict = {}
-        rows, linenos = [], []
-        offset, header_end = 0, 0
-        parts = head.split(b"\n")
-        if parts and parts[-1] == b"":
-            parts.pop()
-        for k, bl in enumerate(parts, start=1):
-            offset += len(bl) + 1
-            s = bl.decode(enc, "replace").strip()
-            if s and not s.startswith("#"):
-                rows.append(bl.decode(enc, "replace").rstrip("\r\n"))
-                linenos.append(k)
-                if len(rows) == 1:
-                    header_end = offset
-            elif s.startswith("#") and len(rows) < 2:
-                _scan_comment(s, k, meta_kv, path)
-        if rows:
-            rows[0] = rows[0].lstrip("\ufeff")
-        spec, k0 = _analyse(rows, linenos, meta_kv, path, delimiter=delimiter, header=header,
-                            time_column=time_column, time_unit=time_unit, decimal=decimal,
-                            fs_hint=fs_hint)
-        if spec.sep is not None and len(spec.sep) != 1:
-            raise _Fallback
-        fh.unread(head[header_end:] if k0 == 1 else head)
+        spec, enc, rows, linenos, k0, header_end, _ = _head_spec(fh, path, opts, fs_hint)
         cols = [f"c{j}" for j in range(spec.nfields)]
         use = cols[:spec.ncol]
         dt_col = cols[spec.tcol] if spec.tcol is not None and spec.datetime else None
@@ -837,15 +933,7 @@ def _parse_fast(src: _Source, path, *, delimiter=None, header=None, time_column=
                         tv = tv * spec.time_factor
                 store.add(block, tv)
                 del frame, block, tv
-        if store.n == 0:
-            raise _Fallback
-        tail = fh.tail
-        lineno = fh.newlines + (0 if tail.endswith(b"\n") else 1)
-        if tail and tail[-1:] not in (b"\n", b"\r"):
-            lines_tail = tail.decode(enc, "replace").splitlines()
-            good = [ln for ln in lines_tail[1:-1] if ln.strip() and not ln.lstrip().startswith("#")]
-            if good:
-                _check_last_field(lines_tail[-1].rstrip("\r\n"), good[-100:], spec, lineno, path)
+        return _finish_fast(src, fh, path, spec, enc, store, linenos, k0, t0)
     except (pd.errors.ParserError, ValueError, TypeError, OverflowError, UnicodeDecodeError,
             IndexError):
         raise _Fallback from None
@@ -853,13 +941,6 @@ def _parse_fast(src: _Source, path, *, delimiter=None, header=None, time_column=
         raise
     finally:
         fh.close()
-    n = store.n
-    data, time = store.result()
-    del store
-    lines = None
-    if k0 < len(linenos) and lineno - linenos[k0] + 1 == n:  # no comment or blank line inside
-        lines = _LineMap(linenos[k0], n)
-    return _make_raw(spec, path, data, time, t0, lines)
 
 
 class _LineMap:
@@ -876,6 +957,10 @@ class _LineMap:
 
 
 def _parse_source(src: _Source, path, opts: dict, fs_hint=None) -> Raw:
+    try:
+        return _parse_numpy(src, path, opts, fs_hint=fs_hint)
+    except _Fallback:
+        pass
     try:
         return _parse_fast(src, path, fs_hint=fs_hint, **opts)
     except _Fallback:

@@ -1,7 +1,15 @@
-"""Numba kernels of oma.signal: block Hankel assembly from correlations and data.
+"""Block Hankel assembly from correlations and data (numpy and numba).
 
 Plain contiguous float64 arrays in and out; the public functions validate.
 Plain-numpy twins live in ``tests/reference/identify_kernels.py``.
+
+:func:`block_hankel_from_lags` is one fancy-indexing copy in numpy: 0.2-0.7 ms
+for the Hankel matrices of 6-96 channels, against 0.02-0.1 ms compiled, but
+the compiled one costs 0.3-0.6 s to import numba and load it from the cache at
+the first call of a process, which is more than a whole identification of a
+small record.  :func:`data_hankel_block` (the tall-skinny QR of SSI-data) stays
+compiled: 4-16 ms against 16-34 ms per block of 8192 columns, and a record
+needs many blocks.
 """
 
 from __future__ import annotations
@@ -13,7 +21,6 @@ from .._numba import njit
 __all__ = ["block_hankel_from_lags", "data_hankel_block"]
 
 
-@njit
 def block_hankel_from_lags(values, n_rows, n_cols, shift):
     """Block Hankel matrix of lagged matrices.
 
@@ -31,15 +38,11 @@ def block_hankel_from_lags(values, n_rows, n_cols, shift):
     float64 array, shape (n_rows * l, n_cols * r)
         Block (a, b) is ``values[shift + a + b]``.
     """
-    n_lags, l, r = values.shape
-    out = np.empty((n_rows * l, n_cols * r))
-    for a in range(n_rows):
-        for b in range(n_cols):
-            k = shift + a + b
-            for i in range(l):
-                for j in range(r):
-                    out[a * l + i, b * r + j] = values[k, i, j]
-    return out
+    values = np.asarray(values, dtype=np.float64)
+    _, l, r = values.shape
+    lag = shift + np.arange(n_rows)[:, None] + np.arange(n_cols)[None, :]
+    return np.ascontiguousarray(
+        values[lag].transpose(0, 2, 1, 3).reshape(n_rows * l, n_cols * r))
 
 
 @njit
