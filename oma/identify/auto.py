@@ -67,6 +67,16 @@ def identify(record: Record, method: str = "ssi-cov", *, orders=range(2, 121, 2)
     beyond what the data allow are cut to the feasible range with a warning
     (``meta['orders_used']``, ``meta['orders_note']``).
 
+    Half-rate pass (state-space methods, no ``freq_range``, ``frequencies``
+    or ``n_block_rows`` given): the record is identified once more decimated
+    by 2, with the same orders spent on the lower half band; a mode it finds
+    'certain' that the full-rate pass lacks (a faint mode next to a strong
+    one that the orders do not resolve at the full rate) is added as
+    'uncertain', with the reason, rather than left out
+    (``meta['settings']['zoom']``).  The modes then do not hang on the order
+    range: Heritage Court Tower setup 4 gives its 1.29 Hz mode at orders 2:60
+    (from this pass), 2:120 and 2:200.
+
     Uncertainty: ``frequency_std`` and ``damping_std`` combine a
     delete-one-segment jackknife over 8 segments of the record
     (:mod:`oma.identify.uncertainty`) with the spread of the mode's poles
@@ -233,11 +243,115 @@ def _state_space(record, method, orders, freq_range, frequencies, n_block_rows, 
     if modes.n_modes:
         modes = _with_uncertainty(rec, modes, n_block_rows, ref_channels,
                                   poles.meta.get("orders_used", orders_arr.tolist()))
+    zoom = None
+    if (isinstance(decimation, str) and freq_range is None and frequencies is None
+            and rows_rule != "given"):
+        modes, zoom = _zoom_pass(rec, method, orders_arr, modes, f_low, ref_channels, opts,
+                                 stabilization_options, selection_options)
     extra = {"decimation": int(q), "decimation_rule": q_rule, "fs_used": rec.fs,
              "n_block_rows": int(n_block_rows), "block_rows_rule": rows_rule,
              "ref_channels": None if ref_channels is None else list(ref_channels),
-             "ref_channels_rule": refs_rule}
+             "ref_channels_rule": refs_rule, "zoom": zoom}
     return modes, stab, q, extra
+
+
+#: a mode of the half-rate pass is the same as one of the full-rate pass when within 2 %
+#: in frequency, or within 5 % with a MAC of 0.95 or more
+_ZOOM_SAME_DF, _ZOOM_NEAR_DF, _ZOOM_SAME_MAC = 0.02, 0.05, 0.95
+
+
+def _zoom_pass(rec, method, orders_arr, modes, f_low, ref_channels, opts,
+               stabilization_options, selection_options):
+    """Modes of the lower half band that the orders cannot resolve at the full rate.
+
+    With the same model orders, a record decimated by 2 spends them on half the
+    band: a faint mode next to a strong one, which at the full rate emerges only
+    at the highest orders (or above them), forms a stable cluster there.  The
+    record is decimated by 2, identified over ``(0, fs_half / 2.5)`` with the
+    same orders, method and criteria (block rows from the same lowest
+    frequency), and each 'certain' mode of that pass that no mode of the
+    full-rate pass matches (frequency within 2 %, or 5 % with MAC >= 0.95) is
+    added as 'uncertain' (only some settings find it), with its jackknife
+    uncertainty.  Returns ``(modes, summary dict or None)``.
+    """
+    from ..signal.correlation import resolve_ref_channels
+    from ..signal.filters import decimate
+    from .settings import block_rows_for
+
+    if rec.n_samples < 400 or rec.n_channels < 2:
+        return modes, None
+    try:
+        rz = decimate(rec, 2)
+        n_refs = resolve_ref_channels(rz.channels, ref_channels).size
+        rows, _ = block_rows_for(rz.fs, f_low, int(orders_arr[-1]),
+                                 n_refs if method != "era" else rz.n_channels,
+                                 rz.n_channels, rz.n_samples)
+        edge = rz.fs / 2.5
+        poles = identify_poles(rz, method, orders=orders_arr,
+                               **{**opts, "n_block_rows": rows})
+        stab = stabilization(poles, **{**(stabilization_options or {}),
+                                       "freq_range": (0.0, edge)})
+        found = select_modes(stab, **(selection_options or {}))
+    except ValueError:      # too short or infeasible at the half rate: nothing to add
+        return modes, None
+    summary = {"fs": float(rz.fs), "band_hz": [0.0, float(edge)], "n_block_rows": int(rows),
+               "added_hz": []}
+    new = []
+    for m in range(found.n_modes):
+        fz = found.frequency_hz[m]
+        if found.quality[m] != "certain" or fz >= edge:
+            continue
+        if modes.n_modes:
+            df = np.abs(modes.frequency_hz / fz - 1)
+            mac = modes.mac(found.shapes[:, [m]])[:, 0]
+            if np.any(df <= _ZOOM_SAME_DF) or np.any((df <= _ZOOM_NEAR_DF)
+                                                     & (mac >= _ZOOM_SAME_MAC)):
+                continue
+        new.append(m)
+    if not new:
+        return modes, summary
+    added = found.select(np.array(new))
+    added = _with_uncertainty(rz, added, rows, ref_channels,
+                              poles.meta.get("orders_used", orders_arr.tolist()))
+    rng = added.meta.get("order_range", [])
+    why = [f"found only with the record decimated to {rz.fs:g} Hz (the same orders over "
+           f"0..{edge:.3g} Hz, orders {r[0]}..{r[2]}); the orders at {rec.fs:g} Hz do not "
+           "resolve it: raise the orders to confirm" for r in rng]
+    reasons = ["; ".join(v for v in (w, r) if v)
+               for w, r in zip(why, added.meta.get("quality_reasons", [""] * added.n_modes))]
+    quality = tuple("suspect" if q == "suspect" else "uncertain" for q in added.quality)
+    added = added.with_(quality=quality, meta={**added.meta, "quality_reasons": reasons})
+    summary["added_hz"] = [float(v) for v in added.frequency_hz]
+    return _concat_modes(modes, added), summary
+
+
+def _concat_modes(a: ModalSet, b: ModalSet) -> ModalSet:
+    """The modes of ``a`` and ``b`` (same channels) sorted by frequency; ``a``'s meta, with
+    the per-mode lists of both."""
+    from ..core.modal_set import PER_MODE_META
+
+    if a.n_modes == 0:
+        meta = dict(b.meta)
+    else:
+        meta = dict(a.meta)
+        for k in PER_MODE_META:
+            va, vb = a.meta.get(k), b.meta.get(k)
+            if va is None and vb is None:
+                continue
+            va = list(va) if isinstance(va, (list, tuple)) and len(va) == a.n_modes \
+                else [None] * a.n_modes
+            vb = list(vb) if isinstance(vb, (list, tuple)) and len(vb) == b.n_modes \
+                else [None] * b.n_modes
+            meta[k] = va + vb
+    both = ModalSet(np.concatenate([a.frequency_hz, b.frequency_hz]),
+                    np.concatenate([a.damping_ratio, b.damping_ratio]),
+                    np.concatenate([a.shapes, b.shapes], axis=1), a.channels, a.positions,
+                    a.directions, np.concatenate([a.frequency_std, b.frequency_std]),
+                    np.concatenate([a.damping_std, b.damping_std]),
+                    np.concatenate([a.n_poles, b.n_poles]), method=a.method, meta=meta,
+                    mpc=np.concatenate([a.mpc, b.mpc]), mpd=np.concatenate([a.mpd, b.mpd]),
+                    quality=tuple(a.quality) + tuple(b.quality))
+    return both.select(np.argsort(both.frequency_hz, kind="stable"))
 
 
 def _with_uncertainty(rec, modes, n_block_rows, ref_channels, orders_used):

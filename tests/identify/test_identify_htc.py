@@ -55,19 +55,46 @@ def test_setup1_consensus_modes_at_every_order_range(htc_dir, top):
 
 @pytest.mark.parametrize("setup", [2, 3, 4])
 def test_other_setups_same_modes_at_every_order_range(htc_dir, setup):
-    """Setups 2-4 at orders 2:60, 2:120, 2:200: the published modes within 1 % at every
-    range, and each found at the same frequency (0.5 %) at every range.
+    """Setups 2-4 at orders 2:60, 2:120, 2:200 with no other setting: each of the seven
+    consensus modes of setup 1 within 0.5 % at every range, found at the same
+    frequency (0.5 %) at every range, never 'suspect', with a positive frequency
+    standard deviation (below 1 % when 'certain', 2 % when 'uncertain').
 
-    Setup 4 at 2:60 does not resolve the faint 1.29 Hz mode next to 1.23 Hz (it
-    needs the band of interest, see test_published_modes_in_every_setup).
+    Setup 4 at 2:60: at 40 Hz the faint 1.29 Hz mode next to 1.22 Hz has no pole
+    below order 56 (two poles at 58 and 60, damping 9 % and 6 %); the half-rate pass
+    (20 Hz, the same orders over 0..8 Hz) finds it as a stable cluster, and it is
+    reported 'uncertain' (found at the half rate only) rather than dropped.
+    Measured: every mode within 0.5 % of the consensus (largest: setup 3, 6.3655 Hz,
+    -0.49 % at 2:200), the spread over the three ranges at most 0.4 %; setup 2 at
+    2:60 gives 5.373 Hz 'uncertain' (frequency std 1.02 %).
     """
     sets = [_modes(htc_dir, setup, top=top) for top in ORDER_RANGES]
-    for f in PUBLISHED:
-        if setup == 4 and f == 1.29:
-            continue
-        got = [_nearest(ms, f)[1] for ms in sets]
-        assert all(abs(g / f - 1) < 0.01 for g in got), (setup, f, got)
+    for f in CONSENSUS_SETUP1:
+        got = []
+        for top, ms in zip(ORDER_RANGES, sets):
+            j, fm = _nearest(ms, f)
+            assert abs(fm / f - 1) < 0.005, (setup, top, f, ms.frequency_hz.round(4))
+            assert ms.quality[j] in ("certain", "uncertain"), (setup, top, f, ms.quality[j])
+            # 'certain' implies a std below 1 % (else the mode is 'uncertain')
+            limit = 0.01 if ms.quality[j] == "certain" else 0.02
+            assert 0 < ms.frequency_std[j] < limit * fm, (setup, top, f, ms.frequency_std[j])
+            got.append(fm)
         assert max(got) / min(got) - 1 < 0.005, (setup, f, got)
+
+
+def test_setup4_faint_mode_at_low_orders_is_uncertain(htc_dir):
+    """Setup 4 at 2:60: the 1.29 Hz mode comes from the half-rate pass, flagged
+    'uncertain' with the reason; at 2:120 and 2:200 the full-rate pass finds it itself."""
+    ms = _modes(htc_dir, 4, top=60)
+    j, fm = _nearest(ms, 1.2866)
+    assert ms.quality[j] == "uncertain"
+    assert "decimated to 20 Hz" in ms.meta["quality_reasons"][j]
+    zoom = ms.meta["settings"]["zoom"]
+    assert zoom["fs"] == 20.0 and any(abs(v / fm - 1) < 1e-9 for v in zoom["added_hz"])
+    for top in (120, 200):
+        ms = _modes(htc_dir, 4, top=top)
+        j, fm = _nearest(ms, 1.2866)
+        assert "decimated" not in ms.meta["quality_reasons"][j], (top, ms.quality[j])
 
 
 @pytest.mark.parametrize("method", ["ssi-cov", "ssi-data", "era"])
