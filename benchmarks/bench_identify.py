@@ -4,6 +4,7 @@
     python benchmarks/bench_identify.py --no-stream  # only the side-by-side table
     python benchmarks/bench_identify.py --hours 2    # a shorter stream
     python benchmarks/bench_identify.py --oma-scaling 5   # oma only: SSI-data, 6..96 channels
+    python benchmarks/bench_identify.py --startup    # fresh processes: import oma, oma identify
 
 Peers are benchmark-only extras (never imported by oma or its tests); install
 them next to oma, e.g. in a venv with ``--system-site-packages``::
@@ -373,6 +374,60 @@ def stream(hours, tmpdir):
           f"{rss:.0f} MB (before reading: {rss_before:.0f} MB)")
 
 
+SAMPLE = ROOT / "sample_records" / "ambient.csv.gz"
+
+
+def _timed_child(cmd, env):
+    """Wall and CPU time (user + sys) of one fresh process, s; raises on a failure."""
+    import subprocess
+
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t = time.perf_counter()
+    out = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=300)
+    wall = time.perf_counter() - t
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if out.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed: {out.stderr.strip()[-300:]}")
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, cpu
+
+
+def startup(repeats=3):
+    """Fresh processes: ``import oma`` and ``oma identify`` on the sample ambient record.
+
+    Each command runs ``1 + repeats`` times in a new Python process; the table
+    gives the first run and the median of the others (wall and CPU = user +
+    sys), with the load average before and after (on a shared machine the wall
+    time follows the load, the CPU time much less).
+    """
+    import statistics
+
+    env = dict(os.environ)
+    env.pop("NUMBA_DISABLE_JIT", None)
+    with tempfile.TemporaryDirectory() as d:
+        out = str(Path(d) / "modes.json")
+        cases = [("import oma", [sys.executable, "-c", "import oma"]),
+                 ("oma identify sample_records/ambient.csv.gz",
+                  [sys.executable, "-m", "oma.cli", "identify", str(SAMPLE), "-q", "-o", out])]
+        load0 = os.getloadavg()[0]
+        rows = []
+        for label, cmd in cases:
+            runs = [_timed_child(cmd, env) for _ in range(1 + repeats)]
+            med_w = statistics.median(w for w, _ in runs[1:])
+            med_c = statistics.median(c for _, c in runs[1:])
+            rows.append((label, runs[0][0], runs[0][1], med_w, med_c))
+        load1 = os.getloadavg()[0]
+    print(f"\nStart-up in fresh processes (first run, then the median of {repeats}); load "
+          f"average {load0:.1f} before, {load1:.1f} after\n")
+    head = ("command", "first wall [s]", "first CPU [s]", f"median wall [s]",
+            f"median CPU [s]")
+    print("| " + " | ".join(head) + " |")
+    print("|" + "|".join("---" for _ in head) + "|")
+    for label, fw, fc, mw, mc in rows:
+        print(f"| `{label}` | {fw:.2f} | {fc:.2f} | {mw:.2f} | {mc:.2f} |")
+    return rows
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--no-stream", action="store_true")
@@ -384,7 +439,14 @@ def main(argv=None):
     p.add_argument("--stream-only", action="store_true",
                    help="only the streaming run (the full run starts it in a fresh process so "
                         "that its peak memory is its own)")
+    p.add_argument("--startup", action="store_true",
+                   help="only the start-up table: import oma and oma identify on the sample "
+                        "ambient record, each in fresh processes")
     args = p.parse_args(argv)
+    if args.startup:
+        print("machine:", machine())
+        startup(args.repeats)
+        return
     if args.oma_scaling:
         print("machine:", machine())
         oma_scaling(args.oma_scaling)
