@@ -268,7 +268,7 @@ def _zoom_pass(rec, method, orders_arr, modes, f_low, ref_channels, opts,
     band: a faint mode next to a strong one, which at the full rate emerges only
     at the highest orders (or above them), forms a stable cluster there.  The
     record is decimated by 2, identified over ``(0, fs_half / 2.5)`` with the
-    same orders, method and criteria (block rows from the same lowest
+    same orders, method (SSI-cov for SSI-data) and criteria (block rows from the same lowest
     frequency), and each 'certain' mode of that pass that no mode of the
     full-rate pass matches (frequency within 2 %, or 5 % with MAC >= 0.95) is
     added as 'uncertain' (only some settings find it), with its jackknife
@@ -287,15 +287,20 @@ def _zoom_pass(rec, method, orders_arr, modes, f_low, ref_channels, opts,
                                  n_refs if method != "era" else rz.n_channels,
                                  rz.n_channels, rz.n_samples)
         edge = rz.fs / 2.5
-        poles = identify_poles(rz, method, orders=orders_arr,
-                               **{**opts, "n_block_rows": rows})
+        # SSI-data's projection costs several times SSI-cov's decomposition of the same
+        # data; the half-rate pass of SSI-data is SSI-cov (as its jackknife replicates)
+        zmethod = "ssi-cov" if method == "ssi-data" else method
+        zopts = {k: v for k, v in opts.items() if zmethod == method or k in (
+            "ref_channels",)}
+        poles = identify_poles(rz, zmethod, orders=orders_arr,
+                               **{**zopts, "n_block_rows": rows})
         stab = stabilization(poles, **{**(stabilization_options or {}),
                                        "freq_range": (0.0, edge)})
         found = select_modes(stab, **(selection_options or {}))
     except ValueError:      # too short or infeasible at the half rate: nothing to add
         return modes, None
     summary = {"fs": float(rz.fs), "band_hz": [0.0, float(edge)], "n_block_rows": int(rows),
-               "added_hz": []}
+               "method": zmethod, "added_hz": []}
     new = []
     for m in range(found.n_modes):
         fz = found.frequency_hz[m]
