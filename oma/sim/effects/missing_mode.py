@@ -1,4 +1,15 @@
-"""missing_mode: a mode that the modal set lacks."""
+"""missing_mode: a mode that the modal set lacks.
+
+A mode can be missing from the identified set because the ambient record does not
+excite it, because the sensors sit near its nodes, or because the bridge is stiffer or
+softer at ambient level than under a train.  A train passage still rings it: after the
+last axle has left, the measured free decay holds a spectral line that no modelled mode
+explains and the simulation does not have.  The effect reads that line (frequency,
+operating shape across the sensors, damping from the other steps when they found it),
+adds one mode of the matching sine shape along the span, bending or torsion across the
+width, with the modal mass of the mass rule, and fits its frequency (in a narrow band
+around the line), its participation and its damping.
+"""
 
 from __future__ import annotations
 
@@ -6,69 +17,232 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .base import Effect, Parameter, clip01, replace_model
+from .base import Effect, Parameter, clip01, evidence_from, replace_model
 
-__all__ = ["MissingMode", "unexplained_peak"]
+__all__ = ["MissingMode", "unexplained_peak", "best_shape"]
+
+#: a measured line is "explained" when a modelled mode lies within this relative distance
+MODE_TOLERANCE = 0.06
+#: the measured power at a line must exceed the simulated one plus the noise this many times
+MIN_EXCESS = 4.0
+#: relative half-width of the frequency search around the measured line
+FREQUENCY_BAND = 0.02
+#: a line within this relative distance of a modelled mode that the measurement lacks is
+#: taken for that mode, shifted, not for a new one
+NEIGHBOUR = 0.3
+#: sine terms along the span tried for the shape
+MAX_SINE_TERM = 6
 
 
-def _power_spectrum(x, fs, nfft):
-    return np.abs(np.fft.rfft(x, n=nfft, axis=-1)) ** 2
+def _moved_away(f, pe, ps, mode_hz, tolerance) -> bool:
+    """True when the simulation rings at ``mode_hz`` but the measurement does not (its
+    power within ``tolerance`` of the mode is under a quarter of the simulated one)."""
+    near = np.abs(f - mode_hz) <= tolerance * mode_hz
+    if not near.any():
+        return False
+    return bool(pe[near].max() < 0.25 * ps[near].max())
 
 
-def unexplained_peak(comparison, *, phase=None, tolerance=0.06):
-    """The strongest spectral peak of the measurement that no modelled mode explains.
+def _window(n: int) -> np.ndarray:
+    return np.hanning(n) if n >= 8 else np.ones(n)
 
-    Looked for in the free decay (where the bridge rings at its own frequencies)
-    when it lasts at least 1 s, else over the whole response.
+
+def _parabolic(y: np.ndarray, i: int) -> float:
+    """Sub-bin offset of the maximum ``y[i]`` from a parabola through its neighbours."""
+    if i <= 0 or i >= y.size - 1:
+        return 0.0
+    a, b, c = y[i - 1], y[i], y[i + 1]
+    den = a - 2 * b + c
+    if not np.isfinite(den) or den >= 0:
+        return 0.0
+    return float(np.clip(0.5 * (a - c) / den, -0.5, 0.5))
+
+
+def _background(comparison, nfft: int, window_energy: float) -> np.ndarray | float:
+    """The measured power spectrum before the train arrives (sensor noise and ambient
+    vibration), scaled to a window of energy ``window_energy`` and smoothed over 0.5 Hz;
+    0 without an approach phase of 0.5 s or more."""
+    if "approach" not in comparison.phases:
+        return 0.0
+    a = comparison.measured.data[:, comparison.phase_slice("approach")]
+    fs = float(comparison.fs)
+    if a.shape[-1] < max(16, int(0.5 * fs)):
+        return 0.0
+    a = a - a.mean(axis=-1, keepdims=True)
+    wa = _window(a.shape[1])
+    pa = np.sum(np.abs(np.fft.rfft(a * wa, n=nfft, axis=-1)) ** 2, axis=0)
+    pa *= window_energy / float(np.sum(wa ** 2))
+    k = max(1, int(round(0.5 / (fs / nfft))))
+    return np.convolve(pa, np.ones(k) / k, mode="same")
+
+
+def _phase_data(comparison, phase):
+    sl = comparison.phase_slice(phase)
+    return comparison.measured.data[:, sl], comparison.simulated.data[:, sl]
+
+
+def unexplained_peak(comparison, *, phase=None, tolerance=MODE_TOLERANCE,
+                     min_excess=MIN_EXCESS):
+    """The strongest spectral line of the measurement that no modelled mode explains.
+
+    Looked for in the free decay (where the bridge rings at its own frequencies) when it
+    lasts at least 1 s, else over the whole response.  The spectra are Hann-windowed and
+    zero-padded to 0.01 Hz or finer; a line counts when it is a local maximum of the measured
+    power, lies further than ``tolerance`` (relative) from every modelled mode, and its
+    measured power exceeds ``min_excess`` times the simulated power plus the measured
+    power before the train arrives (noise and ambient vibration), and no modelled mode
+    within 30 % of it is absent from the measurement (such a line is more likely that
+    mode, shifted by a stiffness change, than a new one).  Among those the line with the largest measured power
+    times its excess (capped at 100) is taken; its frequency is refined by a parabola
+    through the log power.
+
+    Parameters
+    ----------
+    comparison : oma.compare.Comparison
+    phase : str, optional
+        'free', 'forced' or 'response' (default: 'free' when it lasts 1 s or more).
+    tolerance : float
+        Relative distance to a modelled mode within which a line is explained.
+    min_excess : float
+        Smallest ratio of measured power to simulated power plus noise.
 
     Returns
     -------
     dict or None
-        'frequency_hz', 'share' (of the residual energy within +-5 % of it),
-        'excess' (measured / simulated power at the peak), 'shape' (real
-        operating shape across the sensors at that frequency).
+        'frequency_hz' (Hz), 'phase', 'share' (of the residual energy of the response
+        within +-5 % of the line), 'excess' (measured / (simulated + noise) power at the
+        line), 'shape' (real operating shape across the sensors at the line, largest
+        entry positive), 'power_share' (the line's share of the measured power of the
+        phase, within +-5 %).
     """
     if phase is None:
         free = comparison.phases.get("free")
         phase = "free" if free is not None and free[1] - free[0] >= 1.0 else "response"
     if phase not in comparison.phases:
         return None
-    sl = comparison.phase_slice(phase)
-    e = comparison.measured.data[:, sl]
-    n = comparison.simulated.data[:, sl]
-    fs = comparison.fs
-    nfft = max(e.shape[1], int(fs / 0.05))
+    e, n = _phase_data(comparison, phase)
+    if e.shape[-1] < 16:
+        return None
+    fs = float(comparison.fs)
+    w = _window(e.shape[1])
+    nfft = int(max(e.shape[1], 2 ** int(np.ceil(np.log2(fs / 0.01)))))
     f = np.fft.rfftfreq(nfft, 1 / fs)
-    E = np.fft.rfft(e, n=nfft, axis=-1)
+    E = np.fft.rfft(e * w, n=nfft, axis=-1)
     pe = np.sum(np.abs(E) ** 2, axis=0)
-    ps = np.sum(_power_spectrum(n, fs, nfft), axis=0)
-    top = fs / 2 if comparison.lowpass is None else comparison.lowpass.cutoff * 0.9
+    ps = np.sum(np.abs(np.fft.rfft(n * w, n=nfft, axis=-1)) ** 2, axis=0)
+    pn = np.broadcast_to(_background(comparison, nfft, float(np.sum(w ** 2))), pe.shape)
+    lowpass = getattr(comparison, "lowpass", None)
+    top = fs / 2 * 0.95 if lowpass is None else min(fs / 2 * 0.95, 0.9 * lowpass.cutoff)
+    keep = (f > 0.5) & (f < top)
+    if not keep.any() or pe[keep].max() <= 0:
+        return None
     from scipy.signal import find_peaks
 
-    keep = (f > 0.5) & (f < top)
-    idx, _ = find_peaks(np.where(keep, pe, 0.0), prominence=0.02 * pe[keep].max()
-                        if keep.any() and pe[keep].max() > 0 else None)
-    modes = np.asarray(comparison.modes_hz, float)
-    best, best_excess = None, 0.0
+    idx, _ = find_peaks(np.where(keep, pe, 0.0), prominence=1e-6 * pe[keep].max())
+    modes = np.asarray(getattr(comparison, "modes_hz", ()), float)
+    modes = modes[np.isfinite(modes) & (modes > 0)]
+    moved = [m for m in modes if _moved_away(f, pe, ps, m, tolerance)]
+    best, best_score = None, 0.0
     for i in idx:
         if modes.size and np.min(np.abs(modes - f[i]) / modes) < tolerance:
             continue
-        excess = pe[i] / max(ps[i], 1e-30 * pe[i] + 1e-300)
+        if any(abs(m - f[i]) / m < NEIGHBOUR for m in moved):
+            continue  # more likely that mode, shifted (a stiffness change), than a new one
+        excess = pe[i] / max(ps[i] + pn[i], 1e-30 * pe[i] + 1e-300)
         score = pe[i] * min(excess, 100.0)
-        if excess > 4.0 and score > best_excess:
-            best, best_excess = i, score
+        if excess > min_excess and score > best_score:
+            best, best_score = int(i), score
     if best is None:
         return None
-    f0 = float(f[best])
-    R = np.fft.rfft(n - e, n=nfft, axis=-1)
-    pr = np.sum(np.abs(R) ** 2, axis=0)
+    df = f[1] - f[0]
+    f0 = float(f[best] + df * _parabolic(np.log(np.maximum(pe, 1e-300)), best))
     band = (f >= 0.95 * f0) & (f <= 1.05 * f0)
-    share = float(pr[band].sum() / pr.sum()) if pr.sum() > 0 else 0.0
+    # the residual share over the whole response (the forced part holds a missing mode too)
+    er, nr = _phase_data(comparison, "response") if "response" in comparison.phases \
+        else (e, n)
+    wr = _window(er.shape[1])
+    nfr = int(max(er.shape[1], nfft))
+    fr = np.fft.rfftfreq(nfr, 1 / fs)
+    pr = np.sum(np.abs(np.fft.rfft((nr - er) * wr, n=nfr, axis=-1)) ** 2, axis=0)
+    band_r = (fr >= 0.95 * f0) & (fr <= 1.05 * f0)
+    share = float(pr[band_r].sum() / pr.sum()) if pr.sum() > 0 else 0.0
     col = E[:, best]
     ref = col[np.argmax(np.abs(col))]
-    shape = np.real(col * np.conj(ref) / abs(ref))
-    return {"frequency_hz": f0, "share": share, "excess": float(pe[best] / max(ps[best], 1e-300)),
-            "shape": shape}
+    shape = np.real(col * np.conj(ref) / abs(ref)) if abs(ref) > 0 else np.zeros(len(col))
+    return {"frequency_hz": f0, "phase": phase, "share": share,
+            "excess": float(pe[best] / max(ps[best] + pn[best], 1e-300)), "shape": shape,
+            "power_share": float(pe[band].sum() / pe[keep].sum())}
+
+
+def best_shape(shape, x, y, span: float, *, max_term: int = MAX_SINE_TERM):
+    """The sine term and the kind (bending or torsion) whose shape at the sensors best
+    matches an operating shape (largest MAC; the lowest term among equals, as sensors at
+    a few stations cannot tell a term from its aliases).
+
+    Parameters
+    ----------
+    shape : array_like, shape (n_sensors,)
+    x, y : array_like
+        Sensor positions along the span and across the width, m.
+    span : float
+        Length of the span, m.
+    max_term : int
+
+    Returns
+    -------
+    (int, bool, float)
+        Sine term, True for torsion, MAC in [0, 1].
+    """
+    s = np.asarray(shape, float)
+    x = np.asarray(x, float)
+    yy = np.nan_to_num(np.asarray(y, float))
+    best, best_mac = (1, False), -1.0
+    if not (np.all(np.isfinite(x)) and s.size == x.size and np.dot(s, s) > 0):
+        return 1, False, 0.0
+    half = float(np.max(np.abs(yy)))
+    kinds = (False, True) if half > 1e-9 else (False,)
+    for k in range(1, int(max_term) + 1):
+        for tors in kinds:
+            phi = np.sin(k * np.pi * x / span) * ((yy / half) if tors else 1.0)
+            den = np.dot(phi, phi) * np.dot(s, s)
+            if den <= 1e-12 * np.dot(s, s):
+                continue
+            mac = float(np.dot(phi, s) ** 2 / den)
+            if mac > best_mac + 1e-6:
+                best, best_mac = (k, tors), mac
+    return best[0], best[1], max(best_mac, 0.0)
+
+
+def _evidence_line(model, context, tolerance=MODE_TOLERANCE):
+    """(frequency, damping) of a free-decay line the other steps measured that no mode of
+    ``model`` explains (the strongest-damped first is not implied: the first such row),
+    or None."""
+    ev = evidence_from(context) if context is not None else {}
+    fr = np.asarray(ev.get("free_decay_frequencies_hz", ()), float)
+    zs = np.asarray(ev.get("free_decay_damping", np.full(fr.size, np.nan)), float)
+    modes = np.asarray(model.bridge.frequency_hz, float)
+    for k, f in enumerate(fr):
+        if not (np.isfinite(f) and f > 0):
+            continue
+        if modes.size and np.min(np.abs(modes - f) / modes) < tolerance:
+            continue
+        z = float(zs[k]) if k < zs.size else np.nan
+        return float(f), z
+    return None
+
+
+def _evidence_damping(frequency, context, rel=0.04):
+    """The free-decay damping the other steps measured within ``rel`` of ``frequency``."""
+    ev = evidence_from(context) if context is not None else {}
+    fr = np.asarray(ev.get("free_decay_frequencies_hz", ()), float)
+    zs = np.asarray(ev.get("free_decay_damping", np.full(fr.size, np.nan)), float)
+    best = None
+    for k, f in enumerate(fr):
+        if k < zs.size and np.isfinite(f) and np.isfinite(zs[k]) and zs[k] > 0 \
+                and abs(f / frequency - 1) < rel:
+            if best is None or abs(f / frequency - 1) < best[0]:
+                best = (abs(f / frequency - 1), float(zs[k]))
+    return None if best is None else best[1]
 
 
 @dataclass(frozen=True)
@@ -76,13 +250,29 @@ class MissingMode(Effect):
     """One more mode in the bridge model (``bridge.with_mode``): a sine shape along the
     span (term ``sine_term``), bending or torsion across the width.
 
-    :meth:`configure` reads the frequency and the shape from the unexplained
-    spectral peak of the measurement; the fit then tunes the frequency (within
-    +-4 %) and the mode's participation (1 / modal mass, relative to the
-    bridge's mass rule).
+    :meth:`configure` reads the frequency and the shape from the spectral line of the
+    measured free decay that no modelled mode explains (else from the free-decay
+    frequencies the damping step measured); the fit then tunes the frequency within
+    +-2 % of that line, the mode's participation (1 / modal mass, relative to the
+    bridge's mass rule: ``m L / 2`` for a bending sine of a uniform span) and its
+    damping.  Without such a line the configured effect has no parameters and does not
+    change the model.
 
-    Signature: a peak in the measured spectrum, far from every modelled mode,
-    that holds a large share of the residual energy.
+    Signature: a line in the measured spectrum, far from every modelled mode, that
+    holds a large share of the residual energy.
+
+    Attributes
+    ----------
+    frequency_hz : float or None
+        Frequency of the line, Hz (None: not read yet).
+    sine_term : int
+        The shape along the span is ``sin(sine_term pi x / L)``.
+    torsion : bool
+        Torsion across the width (antisymmetric) instead of bending.
+    damping_ratio : float
+        Start value of the damping fit (the free-decay damping when it was measured).
+    searched : bool
+        True once :meth:`configure` looked; with ``frequency_hz=None`` it found nothing.
     """
 
     name = "missing_mode"
@@ -91,52 +281,85 @@ class MissingMode(Effect):
     sine_term: int = 1
     torsion: bool = False
     damping_ratio: float = 0.015
+    searched: bool = False
+
+    @property
+    def found(self) -> bool:
+        """False when :meth:`configure` found no unexplained line."""
+        return not (self.searched and self.frequency_hz is None)
 
     @property
     def parameters(self):
+        if not self.found:
+            return ()
         f = self.frequency_hz if self.frequency_hz is not None else 10.0
-        lo, hi = (0.96 * f, 1.04 * f) if self.frequency_hz is not None else (1.0, 30.0)
+        lo, hi = ((1 - FREQUENCY_BAND) * f, (1 + FREQUENCY_BAND) * f) \
+            if self.frequency_hz is not None else (1.0, 30.0)
+        z = float(np.clip(self.damping_ratio, 0.005, 0.07))
         return (Parameter("frequency_hz", lo, hi, f, "Hz", "frequency of the added mode"),
-                Parameter("participation", 0.05, 5.0, 1.0, "-",
-                          "1 / modal mass relative to the bridge's mass rule", log=True))
+                Parameter("participation", 0.2, 5.0, 1.0, "-",
+                          "1 / modal mass relative to the bridge's mass rule", log=True),
+                Parameter("damping_ratio", 0.004, 0.08, z, "-",
+                          "damping ratio of the added mode", log=True))
+
+    def parameters_for(self, model, comparison=None, context=None, evidence=None) -> tuple:
+        return self.parameters
+
+    def as_dict(self, params, parameters=None) -> dict:
+        """Parameter values as ``{name: value}``; a sequence of two values (frequency,
+        participation) keeps the damping at :attr:`damping_ratio`."""
+        parameters = self.parameters if parameters is None else parameters
+        if (params is not None and not isinstance(params, dict) and not hasattr(params, "keys")
+                and len(parameters) == 3):
+            vals = list(np.atleast_1d(np.asarray(params, dtype=float)))
+            if len(vals) == 2:
+                params = vals + [parameters[2].start]
+        return super().as_dict(params, parameters)
 
     def configure(self, model, comparison, context=None) -> "MissingMode":
         peak = unexplained_peak(comparison)
+        L = model.bridge.span
         if peak is None:
-            return self
+            line = _evidence_line(model, context)
+            if line is None:
+                return replace(self, frequency_hz=None, searched=True)
+            f0, z0 = line
+            # the operating shape at the evidence frequency, from the free decay
+            shape = _shape_at(comparison, f0)
+        else:
+            f0, shape = peak["frequency_hz"], peak["shape"]
+            z0 = _evidence_damping(f0, context)
         x = comparison.measured.positions[:, 0]
         y = comparison.measured.positions[:, 1]
-        L = model.bridge.span
-        best, best_mac = (1, False), -1.0
-        if np.all(np.isfinite(x)):
-            yy = np.nan_to_num(y)
-            half = max(np.max(np.abs(yy)), 1e-9)
-            for k in (1, 2, 3, 4):
-                for tors in (False, True):
-                    phi = np.sin(k * np.pi * x / L) * ((yy / half) if tors else 1.0)
-                    den = np.dot(phi, phi) * np.dot(peak["shape"], peak["shape"])
-                    if den <= 0:
-                        continue
-                    mac = np.dot(phi, peak["shape"]) ** 2 / den
-                    if mac > best_mac + 1e-9:
-                        best, best_mac = (k, tors), mac
-        return replace(self, frequency_hz=peak["frequency_hz"], sine_term=best[0],
-                       torsion=best[1])
+        k, tors, _ = best_shape(shape, x, y, L) if shape is not None else (1, False, 0.0)
+        z = z0 if z0 is not None and np.isfinite(z0) and z0 > 0 else self.damping_ratio
+        return replace(self, frequency_hz=float(f0), sine_term=int(k), torsion=bool(tors),
+                       damping_ratio=float(np.clip(z, 0.005, 0.07)), searched=True)
+
+    def _mass_rule(self, bridge, frequency_hz, transverse):
+        """Modal mass (kg) of the unit-max shape by the bridge's mass rule, or the mean of
+        the modal masses when the bridge has no mass per length."""
+        try:
+            probe = bridge.with_mode(frequency_hz, 0.0, sine_term=self.sine_term,
+                                     transverse=transverse)
+            return float(probe.modal_mass[-1]) if probe.n_modes > bridge.n_modes else \
+                float(np.mean(bridge.modal_mass))
+        except ValueError:
+            return float(np.mean(bridge.modal_mass))
+
+    def _transverse(self, bridge):
+        lo, hi = bridge.width
+        half = max(abs(lo), abs(hi))
+        return (0.0, 1.0 / half) if self.torsion and half > 0 else (1.0, 0.0)
 
     def apply(self, model, params=None):
+        if not self.found:
+            return model
         p = self.as_dict(params)
         b = model.bridge
-        lo, hi = b.width
-        half = max(abs(lo), abs(hi))
-        transverse = (0.0, 1.0 / half) if self.torsion and half > 0 else (1.0, 0.0)
-        try:
-            probe = b.with_mode(p["frequency_hz"], self.damping_ratio, sine_term=self.sine_term,
-                                transverse=transverse)
-            i = int(np.flatnonzero(np.isclose(probe.frequency_hz, p["frequency_hz"]))[0])
-            m = probe.modal_mass[i]
-        except ValueError:
-            m = float(np.mean(b.modal_mass))
-        new = b.with_mode(p["frequency_hz"], self.damping_ratio, sine_term=self.sine_term,
+        transverse = self._transverse(b)
+        m = self._mass_rule(b, p["frequency_hz"], transverse)
+        new = b.with_mode(p["frequency_hz"], p["damping_ratio"], sine_term=self.sine_term,
                           transverse=transverse, modal_mass=m / p["participation"])
         return replace_model(model, bridge=new)
 
@@ -149,16 +372,50 @@ class MissingMode(Effect):
     def evidence(self, comparison, context=None, params=None) -> str:
         peak = unexplained_peak(comparison)
         if peak is None:
-            return self._with_fit("no spectral peak of the measurement is left unexplained by "
-                                  "the modes", params)
-        return self._with_fit(f"the measured spectrum has a peak at {peak['frequency_hz']:.2f} Hz, "
-                              f"{peak['excess']:.0f} x the simulated power there and far from every "
-                              f"modelled mode; it holds {100 * peak['share']:.0f} % of the residual "
+            line = None
+            model = (context or {}).get("model") if isinstance(context, dict) else None
+            if model is not None:
+                line = _evidence_line(model, context)
+            if line is None:
+                return self._with_fit("no spectral line of the measurement is left "
+                                      "unexplained by the modes", params)
+            return self._with_fit(f"the free decay measured by the damping step rings at "
+                                  f"{line[0]:.2f} Hz, far from every modelled mode: the "
+                                  "modal set lacks a mode", params)
+        where = "free decay" if peak["phase"] == "free" else "response"
+        return self._with_fit(f"the measured {where} has a spectral line at "
+                              f"{peak['frequency_hz']:.2f} Hz, {peak['excess']:.0f} x the "
+                              "simulated power and noise there and far from every modelled "
+                              f"mode; it holds {100 * peak['share']:.0f} % of the residual "
                               "energy: the modal set lacks a mode", params)
 
     def describe(self, params, model=None) -> str:
+        if not self.found:
+            return "no mode added (no unexplained spectral line)"
         p = self.as_dict(params)
         kind = "torsion" if self.torsion else "bending"
-        return (f"a {kind} mode at {p['frequency_hz']:.2f} Hz (shape sin({self.sine_term} pi x / L)"
-                f", damping {100 * self.damping_ratio:.1f} %) with {p['participation']:.2f} x the "
-                "participation of the mass rule")
+        text = (f"a {kind} mode at {p['frequency_hz']:.2f} Hz (shape sin({self.sine_term} pi "
+                f"x / L), damping {100 * p['damping_ratio']:.1f} %) with "
+                f"{p['participation']:.2f} x the participation of the mass rule")
+        if model is not None:
+            b = model.bridge
+            m = self._mass_rule(b, p["frequency_hz"], self._transverse(b))
+            text += f" (modal mass {m / p['participation']:.0f} kg)"
+        return text
+
+
+def _shape_at(comparison, frequency_hz):
+    """Real operating shape across the sensors at ``frequency_hz`` in the free decay (or
+    the response), largest entry positive; None without data."""
+    phase = "free" if "free" in comparison.phases else "response"
+    if phase not in comparison.phases:
+        return None
+    e, _ = _phase_data(comparison, phase)
+    if e.shape[-1] < 16:
+        return None
+    t = np.arange(e.shape[1]) / float(comparison.fs)
+    col = (e * _window(e.shape[1])) @ np.exp(-2j * np.pi * frequency_hz * t)
+    ref = col[np.argmax(np.abs(col))]
+    if abs(ref) == 0:
+        return None
+    return np.real(col * np.conj(ref) / abs(ref))
