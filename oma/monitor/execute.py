@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import math
 import os
 import time
 from contextlib import contextmanager
-from itertools import islice
 
-__all__ = ["SchedulerUnreachable", "dask_client", "map_records", "default_workers"]
+__all__ = ["SchedulerUnreachable", "dask_client", "map_records", "warm_workers",
+           "default_workers"]
 
 
 class SchedulerUnreachable(ConnectionError):
@@ -43,6 +44,20 @@ def _probe(addr: str, timeout: float) -> None:
             "(dask scheduler) or check the address") from None
 
 
+#: Dask settings of the worker processes of a local cluster (only theirs; this
+#: process's configuration is left alone).  A worker that identifies records
+#: needs no statistical profiler sampling its thread every 10 ms, and no
+#: dashboard metrics polled many times a second: on a machine with as many
+#: workers as cores that polling takes CPU from the records.  One BLAS/OpenMP
+#: thread per worker (one worker per core) is Dask's own default for the
+#: processes it starts.
+WORKER_CONFIG = {"distributed.worker.profile.enabled": False,
+                 "distributed.worker.memory.monitor-interval": "500ms",
+                 "distributed.admin.tick.interval": "500ms",
+                 "distributed.admin.system-monitor.interval": "2s",
+                 "distributed.admin.system-monitor.disk": False}
+
+
 @contextmanager
 def dask_client(scheduler=None, workers=None, *, connect_timeout: float = 3.0):
     """A ``distributed.Client``: to ``scheduler``, or to a new local cluster.
@@ -72,7 +87,7 @@ def dask_client(scheduler=None, workers=None, *, connect_timeout: float = 3.0):
                                    dashboard_address=None)
         else:
             cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                   dashboard_address=None)
+                                   dashboard_address=None, config=WORKER_CONFIG)
         client = Client(cluster)
     else:
         addr = str(scheduler)
@@ -91,12 +106,63 @@ def dask_client(scheduler=None, workers=None, *, connect_timeout: float = 3.0):
             cluster.close()
 
 
-def map_records(client, func, paths, *, args=(), window=None, on_result=None):
-    """Submit ``func(path, *args)`` for each path, at most ``window`` at a time.
+def warm_workers(client, method: str = "ssi-cov", identify_options=None) -> None:
+    """Warm every worker of ``client`` up (imports, compiled kernels) before the records.
 
-    Results are handed to ``on_result(result)`` as they complete (in any order),
-    and released at once: the driver never holds more than ``window`` results.
-    A task that dies with its worker gives ``func``'s error row instead.
+    Registers :class:`oma.monitor._plugin.WarmUp`, which also warms workers that
+    join later; returns when the current workers are done.  A cluster that
+    refuses plugins is left as it is (its first records pay the warm-up).
+    """
+    from ._plugin import WarmUp
+
+    try:
+        client.register_plugin(WarmUp(method, identify_options), name="oma-monitor-warm-up")
+    except Exception:  # noqa: BLE001  (an old or locked-down cluster: no warm-up)
+        pass
+
+
+def _n_workers(client) -> int:
+    try:
+        info = client.scheduler_info(n_workers=-1)
+    except TypeError:  # older distributed without n_workers
+        info = client.scheduler_info()
+    return max(len(info["workers"]), 1)
+
+
+def map_records(client, func, paths, *, args=(), window=None, on_result=None, batch=None,
+                task_seconds: float = 1.0, max_batch: int = 32):
+    """Run ``func(path, *args)`` for every path on the cluster, a few records per task.
+
+    Records are grouped into tasks (:func:`oma.monitor.worker.identify_batch`)
+    so that the per-task cost of Dask (scheduler round trip, serialisation,
+    some CPU in the driver, the scheduler and the worker) is shared by several
+    short records.  Unless ``batch`` is given, the first tasks hold one record
+    each; later ones as many as take about ``task_seconds`` by the wall time
+    the records so far took (at most ``max_batch``, and few enough that every
+    worker still gets two tasks of what is left).  At most ``window`` tasks are
+    in flight, so the driver never holds more than ``window`` batches of
+    results.  Results are handed to ``on_result(result)`` as their tasks
+    complete (in any order), and released at once.  A task that dies with its
+    worker is run again one record per task, so only the record that kills a
+    worker gets ``func``'s error row ("worker failed: ...").
+
+    Parameters
+    ----------
+    client : distributed.Client
+    func : callable(path, *args) -> dict
+        Must not raise; its result has ``seconds`` (wall time, s).
+    paths : iterable of str
+    args : tuple
+        Further arguments of ``func``.
+    window : int, optional
+        Tasks in flight (default 3 per worker, at least 4).
+    on_result : callable(dict), optional
+    batch : int, optional
+        Fixed records per task (default: adaptive as above).
+    task_seconds : float
+        Aimed-at wall time of one task, s.
+    max_batch : int
+        Most records in one task.
 
     Returns
     -------
@@ -105,36 +171,72 @@ def map_records(client, func, paths, *, args=(), window=None, on_result=None):
     """
     from distributed import as_completed
 
+    from .worker import _error_result, identify_batch
+
+    n_workers = _n_workers(client)
     if window is None:
-        try:
-            n = len(client.scheduler_info(n_workers=-1)["workers"])
-        except TypeError:  # older distributed without n_workers
-            n = len(client.scheduler_info()["workers"])
-        window = max(4, 3 * max(n, 1))
-    it = iter(paths)
+        window = max(4, 3 * n_workers)
+    todo = list(paths)  # the paths only (not the records): small
+    pos = 0
+    retry: list = []
+    stats = {"n": 0, "seconds": 0.0}
     futures = {}
     ac = as_completed()
-    for p in islice(it, window):
-        fut = client.submit(func, p, *args, pure=False)
-        futures[fut.key] = p
+
+    def next_batch():
+        nonlocal pos
+        if retry:
+            return [retry.pop(0)]
+        left = len(todo) - pos
+        if left <= 0:
+            return None
+        if batch is not None:
+            size = int(batch)
+        elif stats["n"] == 0:
+            size = 1
+        else:
+            per = max(stats["seconds"] / stats["n"], 1e-3)
+            size = int(task_seconds / per)
+        size = max(1, min(size, max_batch, math.ceil(left / (2 * n_workers))))
+        chunk = todo[pos:pos + size]
+        pos += size
+        return chunk
+
+    def submit():
+        chunk = next_batch()
+        if chunk is None:
+            return False
+        fut = client.submit(identify_batch, func, chunk, *args, pure=False)
+        futures[fut.key] = chunk
         ac.add(fut)
+        return True
+
+    for _ in range(window):
+        if not submit():
+            break
     count = 0
     for fut in ac:
-        path = futures.pop(fut.key)
+        chunk = futures.pop(fut.key)
         try:
-            res = fut.result()
-        except Exception as exc:  # the worker died (memory, signal) on this record
-            from .worker import _error_result
-
-            res = _error_result(str(path), os.path.basename(str(path)), time.perf_counter(),
-                                f"worker failed: {type(exc).__name__}: {exc}")
+            results = fut.result()
+        except Exception as exc:  # the worker died (memory, signal) in this task
+            fut.release()
+            if len(chunk) > 1:
+                retry.extend(chunk)  # again one by one: only the culprit fails
+                for _ in range(min(window - len(futures), len(retry))):
+                    submit()
+                continue
+            path = str(chunk[0])
+            results = [_error_result(path, os.path.basename(path), time.perf_counter(),
+                                     f"worker failed: {type(exc).__name__}: {exc}")]
         fut.release()
-        count += 1
-        if on_result is not None:
-            on_result(res)
-        nxt = next(it, None)
-        if nxt is not None:
-            f2 = client.submit(func, nxt, *args, pure=False)
-            futures[f2.key] = nxt
-            ac.add(f2)
+        for res in results:
+            count += 1
+            if res.get("seconds") == res.get("seconds"):  # not NaN
+                stats["n"] += 1
+                stats["seconds"] += float(res["seconds"])
+            if on_result is not None:
+                on_result(res)
+        del results
+        submit()
     return count

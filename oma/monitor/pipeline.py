@@ -233,7 +233,7 @@ def run(records, out=None, temperature=None, train_records=None, train_until=Non
     """
     from ..identify import METHODS
     from .._validation import check_option
-    from .execute import dask_client, map_records
+    from .execute import dask_client, map_records, warm_workers
     from .worker import identify_record
 
     t_begin = time.perf_counter()
@@ -283,6 +283,7 @@ def run(records, out=None, temperature=None, train_records=None, train_until=Non
         if todo:
             try:
                 with dask_client(scheduler, workers, connect_timeout=connect_timeout) as client:
+                    warm_workers(client, method, identify_options)
                     map_records(client, identify_record, todo,
                                 args=(method, identify_options, read_options),
                                 on_result=on_result)

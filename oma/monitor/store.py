@@ -41,6 +41,12 @@ class PartWriter:
         self.rows: list[dict] = []
         self.run = uuid.uuid4().hex[:8]
         self.count = 0
+        # imported here, before the records arrive: the first write would otherwise
+        # import pyarrow's parquet and pandas (about a second) while results wait
+        import pandas  # noqa: F401  (pyarrow converts the time stamps through it)
+        import pyarrow.parquet  # noqa: F401
+
+        self.schema = _schema()
 
     def add(self, row: dict) -> None:
         self.rows.append(row)
@@ -53,7 +59,7 @@ class PartWriter:
         import pyarrow as pa
         import pyarrow.parquet as pq
 
-        table = pa.Table.from_pylist(self.rows, schema=_schema())
+        table = pa.Table.from_pylist(self.rows, schema=self.schema)
         name = f"{_PREFIX}{self.run}-{self.count:05d}.parquet"
         tmp = self.folder / (name + ".tmp")
         pq.write_table(table, tmp)

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["identify_record", "remove_spikes"]
+__all__ = ["identify_record", "identify_batch", "warm_up", "remove_spikes"]
 
 
 def remove_spikes(data: np.ndarray, *, threshold: float = 12.0, max_run: int = 3):
@@ -205,3 +205,48 @@ def identify_record(path, method: str = "ssi-cov", identify_options=None,
                seconds=time.perf_counter() - t_begin, worker_rss_mb=_peak_rss_mb(),
                cpu_seconds=time.thread_time() - c_begin)
     return res
+
+
+def identify_batch(func, paths, *args) -> list:
+    """``[func(path, *args) for path in paths]``: several records in one Dask task.
+
+    One task per record costs a scheduler round trip and some CPU in the
+    driver, the scheduler and the worker; for records that take a fraction of
+    a second that is a good part of the work.  ``func`` must not raise (as
+    :func:`identify_record`).
+    """
+    return [func(p, *args) for p in paths]
+
+
+def warm_up(method: str = "ssi-cov", identify_options=None) -> float:
+    """Import the readers and the identification and load the compiled kernels, once.
+
+    The first record a fresh worker identifies otherwise pays about 2 s of
+    imports (pandas for the text readers, scipy, the identification) and
+    kernel loading.  Identifies a small seeded noise record (3 channels, 60 s
+    at 50 Hz) with ``method`` and ``identify_options``; a failure is ignored
+    (the records then report their own errors).
+
+    Returns
+    -------
+    float
+        CPU seconds it took.
+    """
+    c0 = time.process_time()
+    try:
+        import pandas  # noqa: F401  (the text readers parse with it)
+
+        from .. import io  # noqa: F401
+        from ..core import Record
+        from ..identify import identify
+
+        rng = np.random.default_rng(0)
+        x = rng.standard_normal((3, 3000))
+        x[1] += 0.5 * x[0]
+        x[2] += 0.5 * x[1]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            identify(Record(x, 50.0, ["W1", "W2", "W3"]), method, **(identify_options or {}))
+    except Exception:  # a warm-up that cannot run leaves the work to the first record
+        pass
+    return time.process_time() - c0
