@@ -27,7 +27,7 @@ import numpy as np
 from .._validation import check_nonnegative, check_positive
 from .limits import MAX_FREQUENCY, MAX_MODES
 
-__all__ = ["BridgeModel", "en1991_cutoff", "continuous_beam_modes"]
+__all__ = ["BridgeModel", "en1991_cutoff", "continuous_beam_modes", "fit_tension"]
 
 #: x points per unit length of the grid used to find the shape maxima
 _GRID = 2001
@@ -56,11 +56,17 @@ def _check_max_frequency(value) -> float:
     return f
 
 
-def continuous_beam_modes(spans, n_modes: int, *, n_ritz: int | None = None, tol: float = 1e-4):
+def continuous_beam_modes(spans, n_modes: int, *, tension: float = 0.0, n_ritz: int | None = None,
+                          tol: float = 1e-4):
     """Modes of a uniform Euler-Bernoulli girder continuous over intermediate supports.
 
     The girder of total length ``L = sum(spans)`` is simply supported at both ends
-    and on rigid point supports between the spans.  Its modes are found by the
+    and on rigid point supports between the spans.  With ``tension = r > 0`` it is a
+    beam under tension, ``EI w'''' - r EI w'' = omega^2 m w``: the torsion of a girder
+    carried by two deck lines, ``EI_a a'''' - (GJ / b^2) a'' = omega^2 m_a a`` for the
+    anti-phase part ``a`` of the lines at ``y = +-b``, is such a beam with
+    ``r = GJ / (b^2 EI_a)``; the larger ``r``, the more each span vibrates on its own
+    (a string held at every support).  Its modes are found by the
     Rayleigh-Ritz method in the sine basis ``sin(k pi x / L)`` (the modes of the
     simply supported girder of length L) with the intermediate supports as
     constraints ``w(x_s) = 0`` (the null space of the constraint matrix), which
@@ -74,8 +80,12 @@ def continuous_beam_modes(spans, n_modes: int, *, n_ritz: int | None = None, tol
         Span lengths, m, from the entry abutment.
     n_modes : int
         Number of modes (the lowest).
+    tension : float, optional
+        ``r`` (1/m^2), the tension over the bending stiffness; default 0 (pure bending).
     n_ritz : int, optional
-        Sine terms of the Ritz basis (default ``max(100, 8 n_modes + 20)``).
+        Sine terms of the Ritz basis (default ``max(100, 8 n_modes + 20)``, and at
+        least ``8 sqrt(r) L / pi`` so that the boundary layer of width ``1/sqrt(r)``
+        at each intermediate support is resolved; at most 1500).
     tol : float, optional
         The returned series is cut where every mode's remaining coefficients sum to
         less than ``tol`` times its maximum (a bound on the error of the shape; the
@@ -84,7 +94,9 @@ def continuous_beam_modes(spans, n_modes: int, *, n_ritz: int | None = None, tol
     Returns
     -------
     lam : ndarray, shape (n_modes,)
-        ``omega_j^2 m / EI`` (1/m^4): ``f_j = sqrt(lam_j EI / m) / (2 pi)``.
+        ``omega_j^2 m / EI`` (1/m^4): ``f_j = sqrt(lam_j EI / m) / (2 pi)``.  One span
+        (or any span under a string's kink-free mode) has ``lam = k^4 + r k^2`` with
+        ``k = j pi / L``.
     coefficients : ndarray, shape (n_modes, n_terms)
         Sine coefficients over the whole girder, each shape normalised to
         ``max |phi| = 1`` with its largest value positive; the modal mass of a
@@ -94,29 +106,24 @@ def continuous_beam_modes(spans, n_modes: int, *, n_ritz: int | None = None, tol
     -----
     Two equal spans: the first mode is the simply supported span's (antisymmetric,
     ``f1``), the second the clamped-pinned span's, ``(3.9266 / pi)^2 f1 = 1.5622 f1``.
+    Two spans ``l1, l2`` under tension ``r``: with ``p^2 - q^2 = r`` and
+    ``p^2 q^2 = lam``, the modes that bend over the pier satisfy
+    ``p coth(p l1) - q cot(q l1) + p coth(p l2) - q cot(q l2) = 0`` (equal slopes and
+    moments at the pier).
     """
     spans = tuple(check_positive(v, f"spans[{i}]") for i, v in enumerate(spans))
     n = int(n_modes)
     if not 1 <= n <= MAX_MODES:
         raise ValueError(f"n_modes={n_modes!r} must be 1..{MAX_MODES}")
+    r = float(tension)
+    if not math.isfinite(r) or r < 0:
+        raise ValueError(f"tension={tension!r} must be finite and >= 0 (1/m^2: tension over EI)")
     L = float(sum(spans))
     xs = np.cumsum(spans)[:-1]
-    K = int(n_ritz) if n_ritz is not None else int(min(1500, max(100, 8 * n + 20)))
+    K = int(n_ritz) if n_ritz is not None else _ritz_terms(L, n, r)
     if K < n + xs.size:
         raise ValueError(f"n_ritz={n_ritz!r} must exceed n_modes + the intermediate supports")
-    k = np.arange(1, K + 1)
-    d = (k * np.pi / L) ** 4
-    if xs.size == 0:
-        lam, A = d[:n].copy(), np.eye(K)[:n]
-    else:
-        C = np.sin(np.multiply.outer(xs, k * np.pi / L))
-        Vt = np.linalg.svd(C, full_matrices=True)[2]
-        N = Vt[xs.size:].T
-        from scipy.linalg import eigh
-
-        H = np.einsum("ki,k,kj->ij", N, d, N, optimize=True)
-        w, B = eigh(H, subset_by_index=[0, n - 1], driver="evr")
-        lam, A = w, (N @ B).T
+    lam, A = _ritz_modes(L, xs, n, r, K)
     # cut the series where the tail is negligible for every mode
     absA = np.abs(A)
     tail = np.cumsum(absA[:, ::-1], axis=1)[:, ::-1]  # tail[:, i] = sum_{k >= i} |a_k|
@@ -132,6 +139,130 @@ def continuous_beam_modes(spans, n_modes: int, *, n_ritz: int | None = None, tol
     i = np.argmax(mag >= (1 - 1e-6) * mag.max(axis=0), axis=0)
     top = phi[i, np.arange(n)]
     return lam, A / top[:, None]
+
+
+def _ritz_modes(L: float, xs: np.ndarray, n: int, r: float, K: int, vectors: bool = True):
+    """The lowest ``n`` eigenvalues ``lam`` (1/m^4) and sine coefficients (n x K) of
+    ``w'''' - r w'' = lam w`` on ``[0, L]``, simply supported at both ends and held at
+    ``xs``: the sine basis of ``K`` terms restricted to ``w(xs) = 0`` (its null space)."""
+    k = np.arange(1, K + 1) * np.pi / L
+    d = k ** 4 + r * k ** 2
+    if xs.size == 0:
+        return d[:n].copy(), (np.eye(K)[:n] if vectors else None)
+    from scipy.linalg import eigh
+
+    C = np.sin(np.multiply.outer(xs, k))
+    N = np.linalg.svd(C, full_matrices=True)[2][xs.size:].T
+    H = (N.T * d) @ N
+    if not vectors:
+        return eigh(H, eigvals_only=True, subset_by_index=[0, n - 1], driver="evr"), None
+    w, B = eigh(H, subset_by_index=[0, n - 1], driver="evr")
+    return w, (N @ B).T
+
+
+def _ritz_eigenvalues(L: float, xs: np.ndarray, n: int, r: float, K: int) -> np.ndarray:
+    """The ``n`` lowest eigenvalues of :func:`_ritz_modes` by bisection on the inertia count,
+    without dense algebra (no BLAS threads: fast on a busy machine, exact in the basis).
+
+    With ``D = diag(d_k)`` and the constraint rows ``C`` (m x K), the number of
+    eigenvalues of the constrained problem below ``lam`` is
+    ``#{d_k < lam} + #{negative eigenvalues of -C (D - lam)^-1 C^T} - m`` (Haynsworth
+    inertia of the bordered matrix); eigenvalue ``j`` lies in ``[d_j, d_{j+m}]``.
+    """
+    k = np.arange(1, K + 1) * np.pi / L
+    d = k ** 4 + r * k ** 2
+    m = xs.size
+    if m == 0:
+        return d[:n].copy()
+    C = np.sin(np.multiply.outer(xs, k))
+    lo, hi = d[:n].copy(), d[m:m + n].copy()
+    j = np.arange(1, n + 1)
+
+    def count(lam):
+        inv = 1.0 / (d[None, :] - lam[:, None])
+        S = np.einsum("ik,nk,jk->nij", C, inv, C)
+        neg = np.sum(np.linalg.eigvalsh(-S) < 0, axis=1) if m > 1 else (-S[:, 0, 0] < 0)
+        return np.sum(d[None, :] < lam[:, None], axis=1) + neg - m
+
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        above = count(mid) >= j
+        hi = np.where(above, mid, hi)
+        lo = np.where(above, lo, mid)
+        if np.all(hi - lo <= 1e-13 * hi):
+            break
+    return 0.5 * (lo + hi)
+
+
+#: largest tension of the fit, as ``r (l_max / pi)^2`` (l_max the longest span): far into
+#: the string-like range where every span vibrates on its own
+_MAX_TENSION = 1.0e3
+#: a family whose frequencies no uniform girder under tension matches within this RMS
+#: (relative) keeps the pure-bending basis
+_TENSION_FIT_TOL = 0.03
+
+
+def fit_tension(spans, frequency_hz) -> tuple[float, float]:
+    """The tension ``r`` (1/m^2) of the continuous girder whose frequency ratios match a
+    family of modes (:func:`continuous_beam_modes`).
+
+    The frequencies, taken in order as the lowest modes of one family (bending, or the
+    torsion of a girder on two deck lines), fix ``r`` through their ratios: on two spans
+    12 + 15 m the first two frequencies are 1.81 apart with pure bending (``r = 0``) and
+    1.25 (the span ratio) for a string.  ``r`` minimises the RMS of
+    ``log f_j - log(c sqrt(lam_j(r)))`` over ``r`` and the scale ``c``.
+
+    Parameters
+    ----------
+    spans : sequence of float
+        Span lengths, m (at least two).
+    frequency_hz : array_like
+        Natural frequencies of the family, Hz (two or more; any order).
+
+    Returns
+    -------
+    tension : float
+        ``r``, 1/m^2 (0 for one frequency, one span, or a family that no tension
+        matches within 3 %).
+    rms : float
+        The RMS relative misfit of the frequencies at that ``r`` (NaN when not fitted).
+    """
+    spans = tuple(check_positive(v, f"spans[{i}]") for i, v in enumerate(spans))
+    f = np.sort(np.asarray(frequency_hz, float).ravel())
+    if f.size < 2 or len(spans) < 2 or not np.all(np.isfinite(f) & (f > 0)):
+        return 0.0, float("nan")
+    L = float(sum(spans))
+    xs = np.cumsum(spans)[:-1]
+    unit = (math.pi / max(spans)) ** 2          # r in units of k^2 of the longest span
+    K = int(max(400, 8 * f.size + 20))
+    logf = np.log(f)
+
+    def cost(rho):
+        lam = _ritz_eigenvalues(L, xs, f.size, rho * unit, K)
+        res = logf - 0.5 * np.log(lam)
+        return float(np.sqrt(np.mean((res - res.mean()) ** 2)))
+
+    grid = np.concatenate([[0.0], np.logspace(-3, math.log10(_MAX_TENSION), 25)])
+    c = np.array([cost(g) for g in grid])
+    i = int(np.argmin(c))
+    rho, best = grid[i], c[i]
+    if 0 < i:
+        from scipy.optimize import minimize_scalar
+
+        lo = math.log(grid[i - 1]) if i > 1 else math.log(grid[1]) - 2.0
+        hi = math.log(grid[min(i + 1, grid.size - 1)])
+        opt = minimize_scalar(lambda u: cost(math.exp(u)), bounds=(lo, hi), method="bounded",
+                              options={"xatol": 1e-3})
+        if opt.fun < best:
+            rho, best = math.exp(opt.x), float(opt.fun)
+    if best > _TENSION_FIT_TOL:
+        return 0.0, best
+    return float(rho * unit), best
+
+
+def _ritz_terms(L: float, n: int, r: float) -> int:
+    """Default number of sine terms of the continuous girder's Ritz basis."""
+    return int(min(1500, max(100, 8 * n + 20, math.ceil(8 * math.sqrt(r) * L / math.pi))))
 
 
 def _as_modes(value, n: int, name: str) -> np.ndarray:
@@ -601,7 +732,7 @@ class BridgeModel:
     def from_modal_set(cls, modal_set, span: float, *, mass_per_length: float | None = None,
                        modal_mass=None, max_frequency: float | None = None, decks=None,
                        width=None, n_terms: int | None = None, spans=None,
-                       continuous: bool = False) -> "BridgeModel":
+                       continuous: bool = False, tension=None) -> "BridgeModel":
         """Modes identified from measurements, interpolated along the track by a sine series.
 
         Parameters
@@ -644,7 +775,15 @@ class BridgeModel:
             be (bending or torsion family, in frequency order, by MAC at the sensors) plus
             the minimum-curvature correction that fits the sensor values, so that few
             sensors still give the girder's own shape between them; sensors may sit on
-            any span; ``n_terms`` is then the number of basis modes.
+            any span; ``n_terms`` is then the number of basis modes.  Each family has
+            its own basis: the girder under the tension (:func:`continuous_beam_modes`)
+            that matches the family's frequency ratios (:func:`fit_tension`), so that the
+            torsion modes of a girder on two deck lines, whose St Venant stiffness makes
+            each span twist nearly on its own, keep that shape along the girder.
+        tension : float or (float, float), optional
+            With ``continuous``: the tension ``r`` (1/m^2) of the basis, one value or
+            one per family (bending, torsion); default fitted to the frequencies of
+            each family; 0 gives the pure-bending basis for every mode.
 
         Warns
         -----
@@ -702,34 +841,65 @@ class BridgeModel:
             raise ValueError(f"spans={list(spans)} must sum to span={L:g} m")
         starts = np.concatenate([[0.0], np.cumsum(spans)[:-1]])
         continuous = bool(continuous) and len(spans) > 1
+        chans = [c for c, u in zip(ms.channels, use) if u]
+        shapes = np.asarray(ms.shapes)[use][:, keep]
+        n_fam = 2 if (continuous and twod) else 1
+        tensions = None
         if continuous:
-            # basis: the modes of the uniform continuous girder (sine coefficients T)
-            lam_b, T = continuous_beam_modes(spans, K)
-            pen_b = lam_b / lam_b[0]                      # like k^4 of the sine series
+            # basis: the modes of the uniform continuous girder (sine coefficients T), one
+            # basis per family (bending; the torsion of a girder on two deck lines), each
+            # under the tension that matches the family's frequency ratios
             sensor_span = np.zeros(x.size, dtype=np.int64)
-            G = _mm(np.sin(np.multiply.outer(x, np.arange(1, T.shape[1] + 1) * np.pi / L)), T.T)
             fit_spans = (L,)
+            f_keep = ms.frequency_hz[keep]
+
+            def girder_basis(r):
+                lam_b, T_b = continuous_beam_modes(spans, K, tension=r)
+                return T_b, _mm(np.sin(np.multiply.outer(x, np.arange(1, T_b.shape[1] + 1) * np.pi
+                                                         / L)), T_b.T), lam_b / lam_b[0]
+
+            def families(Gs):
+                stack = np.hstack([Gs[0], Gs[-1] * y[:, None]]) if twod else Gs[0]
+                cols = np.asarray(_prior_columns(stack, shapes, f_keep, n_fam), dtype=np.int64)
+                return cols, cols // K
+
+            if tension is None:
+                T0, G0, _ = girder_basis(0.0)
+                _, fam0 = families([G0] * n_fam)
+                tensions = tuple(fit_tension(spans, f_keep[fam0 == F])[0] for F in range(n_fam))
+            else:
+                t_in = np.atleast_1d(np.asarray(tension, float))
+                if t_in.size not in (1, n_fam) or not np.all(np.isfinite(t_in) & (t_in >= 0)):
+                    raise ValueError(f"tension={tension!r} must be one value >= 0 (1/m^2) or one per "
+                                     f"family of modes ({n_fam}: bending, torsion)")
+                tensions = tuple(float(v) for v in np.broadcast_to(t_in, (n_fam,)))
+            fam_basis = [girder_basis(r) for r in tensions]
+            n_sine = max(b[0].shape[1] for b in fam_basis)
+            fam_T = [np.pad(b[0], ((0, 0), (0, n_sine - b[0].shape[1]))) for b in fam_basis]
+            fam_G = [b[1] for b in fam_basis]
+            fam_pen = [b[2] for b in fam_basis]
+            prior, fam = families(fam_G)
+            G = np.hstack(fam_G)
         else:
-            T, pen_b, fit_spans = None, np.arange(1, K + 1, dtype=float) ** 4, spans
+            n_sine, prior, fam = K, None, np.zeros(n_modes, dtype=np.int64)
+            fam_T, fam_pen = [None], [np.arange(1, K + 1, dtype=float) ** 4]
+            fit_spans = spans
             sensor_span = np.clip(np.searchsorted(starts, x, side="right") - 1, 0, len(spans) - 1)
             G = np.zeros((x.size, K))
             for i, (x0, Ls) in enumerate(zip(starts, spans)):
                 on = sensor_span == i
                 G[on] = np.sin(np.multiply.outer(x[on] - x0, np.arange(1, K + 1) * np.pi / Ls))
+            fam_G = [G]
         if not np.any(np.abs(G) > 1e-9):
             raise ValueError("every vertical sensor sits on a support (x = 0 or x = span) where all "
                              "shapes vanish: the mode shapes cannot be interpolated; add sensors "
                              "on the span")
-        coeffs = np.zeros((n_modes, K if T is None else T.shape[1]))
+        coeffs = np.zeros((n_modes, n_sine))
         trans = np.zeros((n_modes, 2))
-        chans = [c for c, u in zip(ms.channels, use) if u]
-        shapes = np.asarray(ms.shapes)[use][:, keep]
         scale_old = np.ones(n_modes)
         mode_span = np.zeros(n_modes, dtype=np.int64)
-        prior = (_prior_columns(np.hstack([G, G * y[:, None]]) if twod else G, shapes,
-                                ms.frequency_hz[keep], 2 if twod else 1)
-                 if T is not None else None)
         for jj in range(n_modes):
+            G, T, pen_b = fam_G[fam[jj]], fam_T[fam[jj]], fam_pen[fam[jj]]
             v_all = _real_shape(shapes[:, jj])
             if len(fit_spans) > 1:
                 energy = np.array([np.sum(v_all[sensor_span == i] ** 2) for i in range(len(spans))])
@@ -754,7 +924,7 @@ class BridgeModel:
                 raise ValueError(f"mode {int(keep[jj]) + 1}: no sensor inside span {si + 1}; add "
                                  "sensors on every span")
             if prior is not None:
-                sol = _prior_fit(basis, v, pen, prior[jj])
+                sol = _prior_fit(basis, v, pen, int(prior[jj]))
             else:
                 sol = _ridge(basis, v, pen)
             L_fit = fit_spans[si]
@@ -794,7 +964,8 @@ class BridgeModel:
                    mass_per_length=mass_per_length, spans=spans, span_index=mode_span,
                    continuous=continuous,
                    meta={"source": "modal_set", "method": getattr(ms, "method", ""),
-                         "channels": chans, "n_terms": K, "continuous": continuous})
+                         "channels": chans, "n_terms": K, "continuous": continuous,
+                         **({"tension": tensions} if tensions is not None else {})})
 
     # ---------------------------------------------------------------- changes
     def with_frequencies(self, scale_or_values) -> "BridgeModel":
