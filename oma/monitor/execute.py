@@ -7,8 +7,8 @@ import os
 import time
 from contextlib import contextmanager
 
-__all__ = ["SchedulerUnreachable", "dask_client", "map_records", "warm_workers",
-           "default_workers"]
+__all__ = ["SchedulerUnreachable", "dask_client", "map_records", "warm_workers", "batch_size",
+           "default_workers", "WORKER_CONFIG"]
 
 
 class SchedulerUnreachable(ConnectionError):
@@ -129,6 +129,25 @@ def _n_workers(client) -> int:
     return max(len(info["workers"]), 1)
 
 
+def batch_size(left: int, n_workers: int, n_done: int, seconds_done: float, *, batch=None,
+               task_seconds: float = 1.0, max_batch: int = 32) -> int:
+    """Records in the next task of :func:`map_records`.
+
+    ``batch`` when given; else 1 until a record is done, then as many as take
+    ``task_seconds`` at the mean wall time ``seconds_done / n_done`` of the
+    records done so far; never more than ``max_batch``, nor more than
+    ``ceil(left / (2 n_workers))`` (every worker still gets two tasks of the
+    ``left`` records, so the run does not end on one worker), nor less than 1.
+    """
+    if batch is not None:
+        size = int(batch)
+    elif n_done <= 0:
+        size = 1
+    else:
+        size = int(task_seconds / max(seconds_done / n_done, 1e-3))
+    return max(1, min(size, int(max_batch), math.ceil(left / (2 * max(int(n_workers), 1)))))
+
+
 def map_records(client, func, paths, *, args=(), window=None, on_result=None, batch=None,
                 task_seconds: float = 1.0, max_batch: int = 32):
     """Run ``func(path, *args)`` for every path on the cluster, a few records per task.
@@ -190,14 +209,8 @@ def map_records(client, func, paths, *, args=(), window=None, on_result=None, ba
         left = len(todo) - pos
         if left <= 0:
             return None
-        if batch is not None:
-            size = int(batch)
-        elif stats["n"] == 0:
-            size = 1
-        else:
-            per = max(stats["seconds"] / stats["n"], 1e-3)
-            size = int(task_seconds / per)
-        size = max(1, min(size, max_batch, math.ceil(left / (2 * n_workers))))
+        size = batch_size(left, n_workers, stats["n"], stats["seconds"], batch=batch,
+                          task_seconds=task_seconds, max_batch=max_batch)
         chunk = todo[pos:pos + size]
         pos += size
         return chunk
