@@ -30,6 +30,8 @@ FREQUENCY_BAND = 0.02
 #: a line within this relative distance of a modelled mode that the measurement lacks is
 #: taken for that mode, shifted, not for a new one
 NEIGHBOUR = 0.3
+#: relative half-width of the neighbourhood whose median power is the local floor
+LOCAL_BAND = 0.15
 #: sine terms along the span tried for the shape
 MAX_SINE_TERM = 6
 
@@ -41,6 +43,14 @@ def _moved_away(f, pe, ps, mode_hz, tolerance) -> bool:
     if not near.any():
         return False
     return bool(pe[near].max() < 0.25 * ps[near].max())
+
+
+def _local_floor(f, pe, f0, rel=LOCAL_BAND) -> float:
+    """The median measured power within ``rel`` (at least 1 Hz) of ``f0``: the level of
+    the noise and of the broad-band response a line has to stand above."""
+    half = max(rel * f0, 1.0)
+    near = np.abs(f - f0) <= half
+    return float(np.median(pe[near])) if near.any() else 0.0
 
 
 def _window(n: int) -> np.ndarray:
@@ -89,8 +99,9 @@ def unexplained_peak(comparison, *, phase=None, tolerance=MODE_TOLERANCE,
     lasts at least 1 s, else over the whole response.  The spectra are Hann-windowed and
     zero-padded to 0.01 Hz or finer; a line counts when it is a local maximum of the measured
     power, lies further than ``tolerance`` (relative) from every modelled mode, and its
-    measured power exceeds ``min_excess`` times the simulated power plus the measured
-    power before the train arrives (noise and ambient vibration), and no modelled mode
+    measured power exceeds ``min_excess`` times the simulated power plus a background
+    (the larger of the measured power before the train arrives and the median measured
+    power within 15 %, at least 1 Hz, of the line: noise and broad-band response), and no modelled mode
     within 30 % of it is absent from the measurement (such a line is more likely that
     mode, shifted by a stiffness change, than a new one).  Among those the line with the largest measured power
     times its excess (capped at 100) is taken; its frequency is refined by a parabola
@@ -142,16 +153,17 @@ def unexplained_peak(comparison, *, phase=None, tolerance=MODE_TOLERANCE,
     modes = np.asarray(getattr(comparison, "modes_hz", ()), float)
     modes = modes[np.isfinite(modes) & (modes > 0)]
     moved = [m for m in modes if _moved_away(f, pe, ps, m, tolerance)]
-    best, best_score = None, 0.0
+    best, best_score, best_excess = None, 0.0, 0.0
     for i in idx:
         if modes.size and np.min(np.abs(modes - f[i]) / modes) < tolerance:
             continue
         if any(abs(m - f[i]) / m < NEIGHBOUR for m in moved):
             continue  # more likely that mode, shifted (a stiffness change), than a new one
-        excess = pe[i] / max(ps[i] + pn[i], 1e-30 * pe[i] + 1e-300)
+        bg = max(pn[i], _local_floor(f, pe, f[i]))
+        excess = pe[i] / max(ps[i] + bg, 1e-30 * pe[i] + 1e-300)
         score = pe[i] * min(excess, 100.0)
         if excess > min_excess and score > best_score:
-            best, best_score = int(i), score
+            best, best_score, best_excess = int(i), score, excess
     if best is None:
         return None
     df = f[1] - f[0]
@@ -170,7 +182,7 @@ def unexplained_peak(comparison, *, phase=None, tolerance=MODE_TOLERANCE,
     ref = col[np.argmax(np.abs(col))]
     shape = np.real(col * np.conj(ref) / abs(ref)) if abs(ref) > 0 else np.zeros(len(col))
     return {"frequency_hz": f0, "phase": phase, "share": share,
-            "excess": float(pe[best] / max(ps[best] + pn[best], 1e-300)), "shape": shape,
+            "excess": float(best_excess), "shape": shape,
             "power_share": float(pe[band].sum() / pe[keep].sum())}
 
 
@@ -336,16 +348,19 @@ class MissingMode(Effect):
         return replace(self, frequency_hz=float(f0), sine_term=int(k), torsion=bool(tors),
                        damping_ratio=float(np.clip(z, 0.005, 0.07)), searched=True)
 
-    def _mass_rule(self, bridge, frequency_hz, transverse):
-        """Modal mass (kg) of the unit-max shape by the bridge's mass rule, or the mean of
-        the modal masses when the bridge has no mass per length."""
+    def _mass_rule(self, bridge, transverse) -> float:
+        """Modal mass (kg) of the unit-max shape by the bridge's mass rule (``m L / 2`` for
+        a bending sine of a uniform span), or the mean of the modal masses when the bridge
+        has no mass per length."""
+        # the rule does not depend on the frequency: probe above every mode, so that the
+        # new mode is the last one of the frequency-ordered set
+        top = 2.0 * float(np.max(bridge.frequency_hz, initial=1.0)) + 1.0
         try:
-            probe = bridge.with_mode(frequency_hz, 0.0, sine_term=self.sine_term,
+            probe = bridge.with_mode(top, 0.0, sine_term=self.sine_term,
                                      transverse=transverse)
-            return float(probe.modal_mass[-1]) if probe.n_modes > bridge.n_modes else \
-                float(np.mean(bridge.modal_mass))
         except ValueError:
             return float(np.mean(bridge.modal_mass))
+        return float(probe.modal_mass[int(np.argmax(probe.frequency_hz))])
 
     def _transverse(self, bridge):
         lo, hi = bridge.width
@@ -358,7 +373,7 @@ class MissingMode(Effect):
         p = self.as_dict(params)
         b = model.bridge
         transverse = self._transverse(b)
-        m = self._mass_rule(b, p["frequency_hz"], transverse)
+        m = self._mass_rule(b, transverse)
         new = b.with_mode(p["frequency_hz"], p["damping_ratio"], sine_term=self.sine_term,
                           transverse=transverse, modal_mass=m / p["participation"])
         return replace_model(model, bridge=new)
@@ -399,7 +414,7 @@ class MissingMode(Effect):
                 f"{p['participation']:.2f} x the participation of the mass rule")
         if model is not None:
             b = model.bridge
-            m = self._mass_rule(b, p["frequency_hz"], self._transverse(b))
+            m = self._mass_rule(b, self._transverse(b))
             text += f" (modal mass {m / p['participation']:.0f} kg)"
         return text
 
