@@ -63,9 +63,10 @@ ZETA_B = [0.008, 0.01, 0.015, 0.02]
 ZETA_T = [0.01, 0.012, 0.015]
 
 
-def system():
-    """True frequencies, damping, shapes at the 12 sensors, channel names."""
-    xs = np.linspace(L / 7, 6 * L / 7, 6)
+def system(n_channels=12):
+    """True frequencies, damping, shapes at the sensors (half along each deck edge),
+    channel names; 12 sensors by default."""
+    xs = np.linspace(L / 7, 6 * L / 7, n_channels // 2)
     rows, names = [], []
     for side, y in (("L", HALF_WIDTH), ("R", -HALF_WIDTH)):
         for k, x in enumerate(xs):
@@ -101,8 +102,8 @@ def _filters(freqs, zetas, fs):
 class Simulator:
     """Chunk-by-chunk ambient response (filter states carried across chunks)."""
 
-    def __init__(self, seed=0, snr=10.0):
-        self.f, self.z, self.phi, self.names = system()
+    def __init__(self, seed=0, snr=10.0, n_channels=12):
+        self.f, self.z, self.phi, self.names = system(n_channels)
         self.filters = _filters(self.f, self.z, FS)
         self.rng = np.random.default_rng(seed)
         self.state = [None] * len(self.filters)
@@ -428,6 +429,178 @@ def startup(repeats=3):
     return rows
 
 
+GRID_TOOLS = ("oma", "pyOMA2", "KOMA", "modalyzer")
+GRID_CHANNELS = (6, 12, 24, 48, 96)
+GRID_ORDERS = (40, 120)
+GRID_MINUTES = (10, 60)
+GRID_BLOCK_ROWS = 24
+
+
+def _grid_data(n_ch, minutes, folder):
+    """The simulated record of a grid point, saved once as .npy (seed from its size)."""
+    path = Path(folder) / f"ambient_{n_ch}ch_{minutes}min.npy"
+    if not path.exists():
+        sim = Simulator(seed=1000 + n_ch + minutes, n_channels=n_ch)
+        n = int(minutes * 60 * FS)
+        data = np.empty((n_ch, n))
+        step = int(600 * FS)
+        for a in range(0, n, step):
+            m = min(step, n - a)
+            data[:, a:a + m] = sim.chunk(m)
+        np.save(path, data)
+        del data
+    return path
+
+
+def _run_child(python, tool, data, max_order, i, timeout, warm_limit):
+    """Run one tool at one grid point in a fresh process; the events it printed."""
+    import json
+    import queue
+    import subprocess
+    import threading
+
+    cmd = ["nice", "-n", "5", python, str(ROOT / "benchmarks" / "_peers.py"), tool, str(data),
+           str(max_order), str(i), "--warm-limit", str(warm_limit)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    lines: queue.Queue = queue.Queue()
+    err = []
+
+    def pump():
+        for line in proc.stdout:
+            lines.put(line)
+        lines.put(None)
+
+    threading.Thread(target=pump, daemon=True).start()
+    threading.Thread(target=lambda: err.append(proc.stderr.read()), daemon=True).start()
+    events = {}
+    deadline = time.monotonic() + timeout + 120      # + the load of the record
+    while True:
+        try:
+            line = lines.get(timeout=max(deadline - time.monotonic(), 0.01))
+        except queue.Empty:
+            proc.kill()
+            proc.wait()
+            events["timeout"] = True
+            break
+        if line is None:
+            break
+        try:
+            ev = json.loads(line)
+        except ValueError:
+            continue
+        events[ev["event"]] = ev
+        # each call gets its own timeout, from the moment the previous event came
+        deadline = time.monotonic() + timeout
+    proc.wait()
+    if proc.returncode not in (0, None) and not events.get("timeout") and "first" not in events:
+        msg = (err[0] if err else "").strip().splitlines()
+        events["error"] = msg[-1][:90] if msg else f"exit {proc.returncode}"
+    return events
+
+
+def _cell(ev, key, fmt):
+    return fmt.format(ev[key]) if ev and key in ev else ""
+
+
+def grid(python, folder, out_md, *, timeout=300.0, warm_limit=60.0, tools=GRID_TOOLS,
+         channels=GRID_CHANNELS, orders=GRID_ORDERS, minutes=GRID_MINUTES):
+    """The fair benchmark grid: every tool with its own automatic selection, fresh process.
+
+    For each record (channels x minutes, simulated deck, SNR 10) and max model
+    order (orders 2, 4, ..., max for every tool, the same block rows), each
+    tool runs in its own fresh process (``benchmarks/_peers.py``): *first* =
+    import of the tool + first call, *warm* = a second call in the same
+    process, *peak* = the process's peak resident memory above what it held
+    after loading the record.  A call longer than ``timeout`` is stopped; a
+    tool that timed out is not run on the larger records of the same order
+    (it would time out too).  Rows are printed as they come and the table is
+    written to ``out_md``.
+    """
+    import json
+
+    f_true_all = {}
+    rows = []
+    timed_out = {}   # (tool, order) -> smallest (minutes, channels) that timed out
+    head = ("channels", "minutes", "max order", "tool", "first [s]", "warm [s]",
+            "peak [MB]", "max |df|/f [%]", "max |dz|/z [%]", "missed", "spurious", "load",
+            "note")
+    lines_out = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
+    print("\n".join(lines_out))
+    raw_path = Path(out_md).with_suffix(".jsonl")
+    raw = open(raw_path, "w")
+    for mins in minutes:
+        for n_ch in channels:
+            data = _grid_data(n_ch, mins, folder)
+            f_true, z_true, _, _ = system(n_ch)
+            f_true_all[n_ch] = f_true
+            for max_order in orders:
+                i = max(GRID_BLOCK_ROWS, int(np.ceil((max_order + 2) / n_ch)))
+                for tool in tools:
+                    load = os.getloadavg()[0]
+                    prior = timed_out.get((tool, max_order))
+                    if prior is not None and prior[0] <= mins and prior[1] <= n_ch:
+                        row = (str(n_ch), str(mins), str(max_order), tool,
+                               f"timeout >{timeout:.0f} s", "", "", "", "", "", "", "",
+                               f"not run: timed out at {prior[1]} ch x {prior[0]} min")
+                        ev = {"skipped": True}
+                    else:
+                        ev = _run_child(python, tool, data, max_order, i, timeout, warm_limit)
+                        first, warm = ev.get("first"), ev.get("warm")
+                        note = []
+                        if ev.get("timeout"):
+                            timed_out.setdefault((tool, max_order), (mins, n_ch))
+                        if first is None:
+                            label = (f"timeout >{timeout:.0f} s" if ev.get("timeout")
+                                     else "failed")
+                            if ev.get("error"):
+                                note.append(ev["error"])
+                            row = (str(n_ch), str(mins), str(max_order), tool, label, "", "",
+                                   "", "", "", "", f"{load:.1f}", "; ".join(note))
+                        else:
+                            res = warm or first
+                            e_f, e_z, missed, spurious = score(res["freqs"], res["zetas"],
+                                                               f_true, z_true)
+                            if warm is None:
+                                note.append(f"timeout >{timeout:.0f} s" if ev.get("timeout")
+                                            else f"warm not run (first > {warm_limit:.0f} s)")
+                            note.append(f"import {first['import_s']:.2f} s")
+                            peak = max(first["peak_mb"], (warm or first)["peak_mb"])
+                            row = (str(n_ch), str(mins), str(max_order), tool,
+                                   f"{first['wall']:.2f}",
+                                   "" if warm is None else f"{warm['wall']:.2f}",
+                                   f"{peak:.0f}", f"{100 * e_f:.3f}", f"{100 * e_z:.1f}",
+                                   str(missed), spurious, f"{load:.1f}", "; ".join(note))
+                    raw.write(json.dumps({"channels": n_ch, "minutes": mins,
+                                          "max_order": max_order, "tool": tool,
+                                          "block_rows": i, "load": load, "events": ev}) + "\n")
+                    raw.flush()
+                    rows.append(row)
+                    line = "| " + " | ".join(row) + " |"
+                    lines_out.append(line)
+                    print(line, flush=True)
+                    Path(out_md).write_text(_grid_header(timeout, warm_limit, f_true_all)
+                                            + "\n".join(lines_out) + "\n")
+    raw.close()
+    return rows
+
+
+def _grid_header(timeout, warm_limit, f_true_all):
+    f12 = np.round(system(12)[0], 1).tolist()
+    return (f"# SSI-cov with automatic mode selection: oma and its peers\n\n"
+            f"machine: {machine()}\n\n"
+            f"Simulated deck (7 modes {f12} Hz, damping 0.8-2 %), sensors half along "
+            f"each edge, white-noise loads, SNR 10, 256 Hz; model orders 2, 4, ..., max for "
+            f"every tool, {GRID_BLOCK_ROWS} block rows (more when the orders need them). "
+            f"Each tool in a fresh process, one BLAS thread, nice 5, one run at a time: "
+            f"first = import + first call, warm = second call in the same process (not run "
+            f"when the first took more than {warm_limit:.0f} s), peak = peak resident memory "
+            f"above the loaded record. A call is stopped after {timeout:.0f} s. Accuracy "
+            f"of the warm call's modes (else the first's): a true mode is found when a mode "
+            f"lies within 2 % of it; spurious = selected modes matching no true mode. "
+            f"load = 1-minute load average when the run started (2 cores shared with other "
+            f"jobs).\n\n")
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--no-stream", action="store_true")
@@ -442,7 +615,37 @@ def main(argv=None):
     p.add_argument("--startup", action="store_true",
                    help="only the start-up table: import oma and oma identify on the sample "
                         "ambient record, each in fresh processes")
+    p.add_argument("--grid", action="store_true",
+                   help="only the fair grid: every tool with its own automatic selection, "
+                        "channels 6..96 x orders 40/120 x 10/60 min, fresh processes")
+    p.add_argument("--python", default=sys.executable,
+                   help="--grid: the interpreter that has the peers installed")
+    p.add_argument("--timeout", type=float, default=300.0, help="--grid: per-call timeout, s")
+    p.add_argument("--warm-limit", type=float, default=60.0,
+                   help="--grid: skip the warm call when the first took longer, s")
+    p.add_argument("--channels", default=",".join(map(str, GRID_CHANNELS)))
+    p.add_argument("--orders", default=",".join(map(str, GRID_ORDERS)))
+    p.add_argument("--minutes", default=",".join(map(str, GRID_MINUTES)))
+    p.add_argument("--tools", default=",".join(GRID_TOOLS))
+    p.add_argument("--data-dir", default=None, help="--grid: where the records are kept "
+                   "(default a temporary folder)")
+    p.add_argument("--out-md", default=str(ROOT / "benchmarks" / "results" /
+                                           "identify_grid.md"))
     args = p.parse_args(argv)
+    if args.grid:
+        Path(args.out_md).parent.mkdir(parents=True, exist_ok=True)
+        print("machine:", machine())
+        ints = (lambda t: tuple(int(v) for v in t.split(",")))
+        kw = dict(timeout=args.timeout, warm_limit=args.warm_limit,
+                  tools=tuple(args.tools.split(",")), channels=ints(args.channels),
+                  orders=ints(args.orders), minutes=ints(args.minutes))
+        if args.data_dir:
+            Path(args.data_dir).mkdir(parents=True, exist_ok=True)
+            grid(args.python, args.data_dir, args.out_md, **kw)
+        else:
+            with tempfile.TemporaryDirectory() as d:
+                grid(args.python, d, args.out_md, **kw)
+        return
     if args.startup:
         print("machine:", machine())
         startup(args.repeats)
