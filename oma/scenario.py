@@ -71,7 +71,7 @@ _TOP_KEYS = ("bridge", "sensors", "ambient", "passages", "trains", "track", "tit
 _BRIDGE_KEYS = ("span", "spans", "mass_per_length", "decks", "beam", "continuous", "name")
 _CONTINUOUS_KEYS = ("spans",)
 _TRACK_TABLE_KEYS = ("kind", "sleeper_spacing", "distribution", "rail_EI", "foundation_modulus",
-                     "ballast_depth")
+                     "ballast_depth", "first_sleeper")
 #: how a ballasted track spreads the loads when the file does not say: "rail", the rail pair as
 #: a beam on the elastic support of pads, sleepers and ballast (what EN 1991-2 6.3.6.2
 #: simplifies to a quarter, a half and a quarter on three sleepers: "en1991")
@@ -119,6 +119,10 @@ class TrackSpec:
     distribution : {'en1991', 'rail'}
         'ballasted': the 1/4 - 1/2 - 1/4 rule of EN 1991-2 6.3.6.2, or the rail's own
         distribution over the sleepers (a beam on an elastic foundation).
+    first_sleeper : float or None
+        'rail' distribution: x of the first sleeper after the entry support, m (default
+        half a spacing).  The sleepers are fixed on the deck: each takes the rail's share
+        at its distance from the axle, so the load reaches the deck at the sleepers only.
     """
 
     kind: str = "ballasted"
@@ -127,24 +131,24 @@ class TrackSpec:
     foundation_modulus: float | None = None
     ballast_depth: float = 0.0
     distribution: str = BALLASTED_DISTRIBUTION
+    first_sleeper: float | None = None
 
     def load_spread(self) -> LoadSpread:
         """The distribution of each axle load over the deck (:func:`oma.sim.load_spread`)."""
         if self.kind == "ballasted" and self.distribution == "rail":
-            sp = load_spread("boef", self.sleeper_spacing,
-                             rail_EI=self.rail_EI if self.rail_EI is not None else BALLASTED_RAIL_EI,
-                             foundation_modulus=(self.foundation_modulus
-                                                 if self.foundation_modulus is not None
-                                                 else BALLASTED_FOUNDATION_MODULUS))
             EI = self.rail_EI if self.rail_EI is not None else BALLASTED_RAIL_EI
             k = (self.foundation_modulus if self.foundation_modulus is not None
                  else BALLASTED_FOUNDATION_MODULUS)
+            sp = load_spread("boef", self.sleeper_spacing, rail_EI=EI, foundation_modulus=k,
+                             fixed_sleepers=True, first_sleeper=self.first_sleeper)
             beta = (k / (4 * EI)) ** 0.25
+            first = sp.sleepers[1]
             return LoadSpread(sp.offsets, sp.weights, "boef",
-                              f"each axle load spread by the rail over {sp.n_points} sleepers "
-                              f"{self.sleeper_spacing:g} m apart, as a beam on an elastic "
+                              f"each axle load spread by the rail over the sleepers "
+                              f"{self.sleeper_spacing:g} m apart, fixed on the deck (the first "
+                              f"{first:g} m after the support), as a beam on an elastic "
                               f"foundation (rail EI {EI:.3g} N m^2, support modulus {k:.3g} N/m^2: "
-                              f"characteristic length {1 / beta:.2f} m)")
+                              f"characteristic length {1 / beta:.2f} m)", sleepers=sp.sleepers)
         if self.kind == "slab":
             return load_spread("boef", self.sleeper_spacing,
                                rail_EI=self.rail_EI if self.rail_EI is not None else RAIL_EI_UIC60,
@@ -664,8 +668,22 @@ def _parse_track(c: _Ctx, t) -> TrackSpec:
         depth = c.num(t["ballast_depth"], "track.ballast_depth", unit="m", nonneg=True)
         if depth > 2.0:
             raise c.err("track.ballast_depth", f"{depth:g} m is implausible (limit 2 m); give it in m")
+    first = None
+    if "first_sleeper" in t:
+        if not (kind == "ballasted" and distribution == "rail"):
+            raise c.err("track.first_sleeper", "first_sleeper belongs to a ballasted track with "
+                                               "distribution = \"rail\" (sleepers fixed on the "
+                                               f"deck); kind = {kind!r}"
+                                               + (f" with distribution = {distribution!r}"
+                                                  if kind == "ballasted" else "")
+                                               + " does not use it: remove it")
+        first = c.num(t["first_sleeper"], "track.first_sleeper", unit="m", nonneg=True)
+        if not first < spacing:
+            raise c.err("track.first_sleeper", f"{first:g} m must be less than the sleeper "
+                                               f"spacing ({spacing:g} m): the first sleeper lies "
+                                               "within one spacing of the entry support")
     spec = TrackSpec(kind, spacing, out.get("rail_EI"), out.get("foundation_modulus"), depth,
-                     distribution if kind == "ballasted" else BALLASTED_DISTRIBUTION)
+                     distribution if kind == "ballasted" else BALLASTED_DISTRIBUTION, first)
     try:
         spec.load_spread()
     except ValueError as exc:

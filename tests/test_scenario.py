@@ -359,9 +359,20 @@ def test_track_table_of_the_contract_parses(tmp_path):
     # the rail's own distribution over the sleepers (beam on an elastic foundation)
     rail = load_scenario(_setup(tmp_path, _with_track('[track]\ndistribution = "rail"\n')))
     assert rail.track.distribution == "rail" and rail.track.load_spread().kind == "boef"
-    off = rail.track.load_spread().offsets
-    assert_allclose(off / 0.6, np.round(off / 0.6), atol=1e-9)  # one point per sleeper
-    assert "17 sleepers 0.6 m apart, as a beam on an elastic foundation" in rail.track.description
+    sp = rail.track.load_spread()
+    # the sleepers are fixed on the deck, the first half a spacing after the support
+    assert sp.sleepers == (0.6, pytest.approx(0.3))
+    xs = sp.sleeper_x(15.0)
+    assert_allclose(np.diff(xs), 0.6) and np.any(np.isclose(xs, 0.3))
+    shares = sp.sleeper_shares([7.5, 7.8, 0.0], xs)
+    assert_allclose(shares.sum(axis=1), 1.0)
+    # an axle over a sleeper: the BOEF pressure times the spacing, 0.39 / 0.25 / 0.08
+    # (a rail on discrete supports gives 0.386 / 0.252 / 0.084)
+    at = shares[0][np.argsort(np.abs(xs - 7.5))[:5]]
+    assert_allclose(sorted(at, reverse=True)[:5], [0.386, 0.252, 0.252, 0.084, 0.084], atol=6e-3)
+    assert "sleepers 0.6 m apart, fixed on the deck" in rail.track.description
+    moved = load_scenario(_setup(tmp_path, _with_track('[track]\nfirst_sleeper = 0.1\n')))
+    assert moved.track.load_spread().sleepers == (0.6, pytest.approx(0.1))
     implied = load_scenario(_setup(tmp_path, _with_track('[track]\nfoundation_modulus = 1.4e8\n')))
     assert implied.track.distribution == "rail"
     assert_allclose(implied.track.load_spread().weights, rail.track.load_spread().weights)
@@ -369,6 +380,9 @@ def test_track_table_of_the_contract_parses(tmp_path):
 
 
 @pytest.mark.parametrize("table, message", [
+    ('[track]\nfirst_sleeper = 0.7\n', r"track\.first_sleeper: 0.7 m must be less than the sleeper"),
+    ('[track]\ndistribution = "en1991"\nfirst_sleeper = 0.3\n',
+     r"track\.first_sleeper: first_sleeper belongs to a ballasted track with distribution"),
     ('[track]\nkind = "ballast"\n', r"track\.kind: 'ballast' must be one of 'ballasted', 'slab', 'none'"),
     ('[track]\nsleeper_spacing = -0.6\n', r"track\.sleeper_spacing: -0.6 must be > 0 \(m\)"),
     ('[track]\nsleeper_spacing = 6.0\n', r"track\.sleeper_spacing: 6 m is implausible"),

@@ -180,6 +180,18 @@ def shape_table(bridge: BridgeModel, track_y: float, load_spread=None):
     n_x = max(4001, 64 * bridge.n_terms + 1)
     x = np.linspace(lo, hi, n_x)
     across = bridge.across(track_y)[0]
+    if getattr(load_spread, "sleepers", None) is not None:
+        # sleepers fixed on the deck: sum over sleepers of share(x_s - x) * phi(x_s)
+        xs = load_spread.sleeper_x(L)
+        on = (xs > 0.0) & (xs < L)
+        phi = np.zeros((xs.size, bridge.n_modes))
+        phi[on] = bridge.along(xs[on]) * across
+        tab = _mm(load_spread.sleeper_shares(x, xs), phi)
+        dx = float(x[1] - x[0])
+        tab1 = np.gradient(tab, dx, axis=0)
+        tab2 = np.gradient(tab1, dx, axis=0)
+        return (np.ascontiguousarray(tab), np.ascontiguousarray(tab1),
+                np.ascontiguousarray(tab2), float(lo), dx)
     tabs = [np.ascontiguousarray(bridge.along_spread(x, off, w, derivative=d) * across)
             for d in range(3)]
     return tabs[0], tabs[1], tabs[2], float(lo), float(x[1] - x[0])

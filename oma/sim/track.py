@@ -588,12 +588,22 @@ class LoadSpread:
         'sleepers', 'boef' or 'none'.
     description : str
         The distribution in plain words (printed by reports).
+    sleepers : (float, float) or None
+        ``(spacing, first)``, m: the loads reach the deck only at sleepers fixed on it,
+        every ``spacing`` m from ``first`` m after the girder's entry support (x = 0),
+        and on as far as the kernel reaches beyond both ends (the approaches carry their
+        share to the ground).  ``offsets`` / ``weights`` are then the kernel on a fine
+        grid: the sleeper at distance ``d`` from an axle takes the share
+        ``weight(d) * spacing / grid step`` (interpolated), normalised so that the
+        sleepers of the whole track take the axle load.  None (default): the points
+        ``x + offsets`` move with the axle.
     """
 
     offsets: np.ndarray
     weights: np.ndarray
     kind: str = "custom"
     description: str = ""
+    sleepers: tuple | None = None
 
     def __post_init__(self):
         o = np.atleast_1d(np.asarray(self.offsets, float)).copy()
@@ -609,6 +619,23 @@ class LoadSpread:
         w.flags.writeable = False
         object.__setattr__(self, "offsets", o)
         object.__setattr__(self, "weights", w)
+        if self.sleepers is not None:
+            try:
+                spacing, first = (float(v) for v in self.sleepers)
+            except (TypeError, ValueError):
+                raise ValueError(f"LoadSpread: sleepers={self.sleepers!r} must be (spacing, first) "
+                                 "in m") from None
+            if not (math.isfinite(spacing) and 0.1 <= spacing <= 2.0):
+                raise ValueError(f"LoadSpread: sleeper spacing {spacing!r} m must be between 0.1 "
+                                 "and 2 m")
+            if not (math.isfinite(first) and 0.0 <= first < spacing):
+                raise ValueError(f"LoadSpread: the first sleeper at {first!r} m must lie within "
+                                 f"one spacing ({spacing:g} m) of the entry support: 0 <= first < "
+                                 "spacing")
+            if o.size < 3 or np.any(np.diff(o) <= 0):
+                raise ValueError("LoadSpread: with fixed sleepers the offsets are the kernel's "
+                                 "grid: at least 3, increasing")
+            object.__setattr__(self, "sleepers", (spacing, first))
         if not self.description:
             object.__setattr__(self, "description",
                                "each axle load at one point of the deck (point loads)"
@@ -632,6 +659,26 @@ class LoadSpread:
         """Largest distance (m) from the axle that carries load."""
         return float(np.max(np.abs(self.offsets)))
 
+    def sleeper_shares(self, x, sleeper_x) -> np.ndarray:
+        """Share of an axle load at ``x`` that each sleeper at ``sleeper_x`` takes, shape
+        ``(len(x), len(sleeper_x))`` (rows sum to 1 when ``sleeper_x`` covers the kernel
+        around every ``x``).  Only for fixed sleepers (``sleepers`` given)."""
+        if self.sleepers is None:
+            raise ValueError("sleeper_shares needs fixed sleepers (LoadSpread.sleepers)")
+        d = np.subtract.outer(np.asarray(sleeper_x, float), np.atleast_1d(np.asarray(x, float))).T
+        dens = np.interp(d, self.offsets, self.weights, left=0.0, right=0.0)
+        tot = dens.sum(axis=1, keepdims=True)
+        return np.divide(dens, tot, out=np.zeros_like(dens), where=tot > 0)
+
+    def sleeper_x(self, length: float) -> np.ndarray:
+        """x of every sleeper that can carry load of an axle on a girder ``length`` m long:
+        those on the deck and, beyond both ends, as far as the kernel reaches (m)."""
+        spacing, first = self.sleepers
+        reach = self.extent + spacing
+        k0 = math.floor((-reach - first) / spacing)
+        k1 = math.ceil((length + reach - first) / spacing)
+        return first + spacing * np.arange(k0, k1 + 1)
+
     def __repr__(self) -> str:
         return f"<LoadSpread {self.kind}: {self.description}>"
 
@@ -639,7 +686,8 @@ class LoadSpread:
 def load_spread(kind: str = "sleepers", sleeper_spacing: float = 0.6, *,
                 rail_EI: float = RAIL_EI_UIC60, foundation_modulus: float = FOUNDATION_MODULUS,
                 dx: float | None = None, extent: float | None = None,
-                ballast_depth: float = 0.0, sleeper_width: float = SLEEPER_WIDTH) -> LoadSpread:
+                ballast_depth: float = 0.0, sleeper_width: float = SLEEPER_WIDTH,
+                fixed_sleepers: bool = False, first_sleeper: float | None = None) -> LoadSpread:
     """How an axle load spreads on the deck: offsets (m) and weights summing to 1.
 
     Parameters
@@ -668,6 +716,15 @@ def load_spread(kind: str = "sleepers", sleeper_spacing: float = 0.6, *,
         over ``sleeper_width + ballast_depth / 2``, sampled at 5 points per sleeper.
     sleeper_width : float, optional
         m (default 0.25), for the ballast spread.
+    fixed_sleepers : bool, optional
+        For 'boef': the rail hands the load to sleepers fixed on the deck every
+        ``sleeper_spacing`` m (the physical load path of a ballasted track), each taking
+        the kernel's share at its distance from the axle; the kernel is then sampled
+        finely (``dx`` default ``sleeper_spacing / 10``).  Default False: the kernel's
+        points move with the axle.
+    first_sleeper : float, optional
+        With ``fixed_sleepers``: x of the first sleeper after the entry support, m
+        (default half a spacing).
 
     Returns
     -------
@@ -703,7 +760,7 @@ def load_spread(kind: str = "sleepers", sleeper_spacing: float = 0.6, *,
     k = check_positive(foundation_modulus, "foundation_modulus",
                        fix="give the foundation modulus in N/m^2")
     b = _boef_beta(EI, k)
-    dx = s if dx is None else check_positive(dx, "dx")
+    dx = (s / 10 if fixed_sleepers else s) if dx is None else check_positive(dx, "dx")
     extent = 2 * np.pi / b if extent is None else check_positive(extent, "extent")
     if extent / dx > 2000:
         raise ValueError(f"load_spread: extent {extent:.3g} m sampled every {dx:.3g} m gives more "
@@ -716,4 +773,11 @@ def load_spread(kind: str = "sleepers", sleeper_spacing: float = 0.6, *,
     text = (f"each axle load spread by the rail on an elastic foundation (rail EI {EI:.3g} N m^2, "
             f"foundation modulus {k:.3g} N/m^2: characteristic length {1 / b:.2f} m), "
             f"{off.size} points over +-{m * dx:.2f} m")
-    return LoadSpread(off, q / q.sum(), "boef", text)
+    if not fixed_sleepers:
+        return LoadSpread(off, q / q.sum(), "boef", text)
+    first = 0.5 * s if first_sleeper is None else float(first_sleeper)
+    text = (f"each axle load spread by the rail over the sleepers {s:g} m apart, fixed on the "
+            f"deck (the first {first:g} m after the support), as a beam on an elastic foundation "
+            f"(rail EI {EI:.3g} N m^2, foundation modulus {k:.3g} N/m^2: characteristic length "
+            f"{1 / b:.2f} m)")
+    return LoadSpread(off, q / q.sum(), "boef", text, sleepers=(s, first))

@@ -118,3 +118,44 @@ def test_passage_model_carries_the_spread_and_says_it():
     assert "40 m/s" in m3.description and "moving forces" in m3.description
     with pytest.raises(ValueError, match="load_spread weights sum to 0.9"):
         m.replace(load_spread=([-0.6, 0.0, 0.6], [0.2, 0.5, 0.2]))
+
+
+def test_fixed_sleepers_static_deflection_is_the_sum_over_the_sleepers():
+    """Sleepers fixed on the deck: a parked axle deflects the deck as the sleepers' shares
+    (BOEF pressure times the spacing, by distance) at their own x say, whatever the
+    axle's position between two sleepers; the shares of all sleepers sum to 1."""
+    b = BridgeModel.from_beam(L, EI, M, 0.02, n_modes=25)
+    sp = load_spread("boef", 0.6, foundation_modulus=1.4e8, rail_EI=1.28e7, fixed_sleepers=True)
+    assert sp.sleepers == (0.6, 0.3)
+    xs = sp.sleeper_x(L)
+    force = Train("P", (MovingForce((0.0,), (P,)),))
+    mid = [("mid", L / 2, 0.0)]
+    for a in (L / 2, L / 2 + 0.15, 0.1):   # on a sleeper, between two, near the support
+        share = sp.sleeper_shares([a], xs)[0]
+        assert share.sum() == pytest.approx(1.0)
+        want = P / EI * sum(s * _ss_deflection(L / 2, x) for s, x in zip(share, xs) if 0 < x < L)
+        m = PassageModel(b, force, Parked(a), load_spread=sp)
+        got = -simulate(m, fs=100.0, duration=0.1, sensors=mid,
+                        quantity="displacement").record.data[0, -1]
+        assert got == pytest.approx(want, rel=3e-3, abs=1e-9 * P / EI)
+    # before the support part of the load is on the approach: less than the whole axle
+    share = sp.sleeper_shares([0.0], xs)[0]
+    assert 0.4 < share[(xs > 0) & (xs < L)].sum() < 0.7
+
+
+def test_fixed_sleepers_load_the_deck_at_the_sleepers_only():
+    """The wheel shape table with fixed sleepers is sum_s share(x_s - x) phi(x_s): zero
+    where no sleeper on the deck is within reach, the plain shape far from the ends
+    (the kernel's transfer at the first mode's wavenumber is 1 within 1e-3)."""
+    b = BridgeModel.from_beam(L, EI, M, 0.02, n_modes=3)
+    sp = load_spread("boef", 0.6, foundation_modulus=1.4e8, rail_EI=1.28e7, fixed_sleepers=True,
+                     first_sleeper=0.2)
+    tab, tab1, tab2, x0, dx = simulate_module.shape_table(b, 0.0, sp)
+    x = x0 + dx * np.arange(tab.shape[0])
+    xs = sp.sleeper_x(L)
+    plain = sp.sleeper_shares(x, xs) @ np.where(((xs > 0) & (xs < L))[:, None], b.along(xs), 0.0)
+    assert_allclose(tab, plain, atol=1e-12)
+    far = np.abs(x - L / 2) < 2.0
+    assert_allclose(tab[far, 0], b.along(x[far])[:, 0], rtol=2e-3)
+    assert np.all(tab[x < -sp.extent - 0.6] == 0.0)
+    assert_allclose(tab1[far, 0], np.gradient(tab[:, 0], dx)[far], rtol=1e-6)
