@@ -9,11 +9,15 @@ Every variant identifies the same generated records with the same settings
 automatic selection and its uncertainty).  The Dask runs go through
 ``oma.monitor.run`` in a fresh driver process each (so its peak memory is its
 own); the rate is the steady one, from the first to the last record done
-(cluster start-up reported apart), and the CPU time per record is the worker
-thread's own (``time.thread_time``), which a busy machine does not inflate.
-The projection scales the measured CPU cost of one 10-minute record of 50
-sensors (times the measured Dask overhead per record) to a year of hourly
-records on 100 bridges on N workers of one core each.
+(cluster start-up and the workers' warm-up reported apart).  Two CPU times per
+record, which a busy machine inflates much less than wall times: the task's
+(``time.thread_time`` of the thread that identifies, in the loop or in a
+worker) and that of all processes (the loop process; or the driver with its
+scheduler and nannies plus the worker processes, between the first and the
+last record done).  The projection scales the measured CPU cost of one
+10-minute record of 50 sensors (times the measured all-process Dask overhead
+per record on 1 worker) to a year of hourly records on 100 bridges on N
+workers of one core each.
 """
 
 from __future__ import annotations
@@ -45,17 +49,38 @@ def _rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
+def _cpu_all() -> float:
+    """CPU seconds so far of this process and every live process it started (the
+    local cluster's workers), s."""
+    import psutil
+
+    me = psutil.Process()
+    total = 0.0
+    for p in [me] + me.children(recursive=True):
+        try:
+            t = p.cpu_times()
+            total += t.user + t.system
+        except psutil.Error:
+            pass
+    return total
+
+
 def driver(args) -> int:
     """One monitoring run in this process; prints a JSON line."""
     from oma.monitor import run
 
     paths = sorted(Path(args.folder).glob("*.csv.gz"))[: args.n]
-    stamps = []
+    stamps, cpu = [], []
+
+    def progress(done, total, failed, elapsed):
+        stamps.append(time.perf_counter())
+        if len(stamps) == 1 or done == total:
+            cpu.append(_cpu_all())
+
     t0 = time.perf_counter()
     res = run(paths, out=Path(args.out), temperature=Path(args.folder) / "temperature.csv",
               workers=args.workers, identify_options={"orders": range(*ORDERS)}, report=False,
-              train_records=max(8, len(paths) // 4),
-              progress=lambda d, n, f, e: stamps.append(time.perf_counter()))
+              train_records=max(8, len(paths) // 4), progress=progress)
     wall = time.perf_counter() - t0
     from oma.monitor.store import read_parts
 
@@ -66,6 +91,8 @@ def driver(args) -> int:
                       "task_wall": float(parts["seconds"].mean()),
                       "startup_s": stamps[0] - t0 if stamps else float("nan"),
                       "steady_rate": steady, "driver_rss_mb": _rss_mb(),
+                      "cpu_all_per_record": ((cpu[-1] - cpu[0]) / (len(stamps) - 1)
+                                             if len(cpu) == 2 else float("nan")),
                       "worker_rss_mb": float(parts["worker_rss_mb"].max()),
                       "failed": int((res.records["error"] != "").sum())}))
     return 0
@@ -132,8 +159,10 @@ def main(argv=None) -> int:
         identify_record(paths[0], "ssi-cov", {"orders": range(*ORDERS)})  # warm: imports
         load0 = os.getloadavg()[0]
         t = time.perf_counter()
+        c = time.process_time()
         ser = [identify_record(x, "ssi-cov", {"orders": range(*ORDERS)}) for x in paths]
         serial = len(paths) / (time.perf_counter() - t)
+        serial_all = (time.process_time() - c) / len(ser)
         serial_cpu = sum(r["cpu_seconds"] for r in ser) / len(ser)
         serial_rss = _rss_mb()
         print(f"serial loop: {serial:.2f} records/s", flush=True)
@@ -149,25 +178,27 @@ def main(argv=None) -> int:
     print(f"load average of the machine (2 cores, shared) {load0:.1f} at the start, "
           f"{load1:.1f} at the end: wall-clock rates are what this machine gave then")
     print()
-    print("| variant | records | records/s (steady) | vs serial | CPU s per record | start-up s "
-          "| wall s | driver peak MB | worker peak MB |")
-    print("|---|---|---|---|---|---|---|---|---|")
-    print(f"| serial loop | {len(paths)} | {serial:.2f} | 1.00x | {serial_cpu:.3f} | - | "
-          f"{len(paths) / serial:.1f} | {serial_rss:.0f} (loop process) | - |")
+    print("| variant | records | records/s (steady) | vs serial | CPU s per record (task) "
+          "| CPU s per record (all processes) | start-up s | wall s | driver peak MB "
+          "| worker peak MB |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    print(f"| serial loop | {len(paths)} | {serial:.2f} | 1.00x | {serial_cpu:.3f} | "
+          f"{serial_all:.3f} | - | {len(paths) / serial:.1f} | {serial_rss:.0f} (loop process) "
+          "| - |")
     for r in rows + [quarter]:
         print(f"| dask, {r['workers']} worker(s) | {r['n']} | {r['steady_rate']:.2f} | "
               f"{r['steady_rate'] / serial:.2f}x | {r['cpu_per_record']:.3f} | "
-              f"{r['startup_s']:.1f} | {r['wall_s']:.1f} | {r['driver_rss_mb']:.0f} | "
-              f"{r['worker_rss_mb']:.0f} |")
+              f"{r['cpu_all_per_record']:.3f} | {r['startup_s']:.1f} | {r['wall_s']:.1f} | "
+              f"{r['driver_rss_mb']:.0f} | {r['worker_rss_mb']:.0f} |")
     eff = rows[1]["steady_rate"] / (2 * serial)
-    overhead = rows[0]["cpu_per_record"] / serial_cpu
+    overhead = rows[0]["cpu_all_per_record"] / serial_all
     n_rec = 8760 * 100
     cpu = n_rec * big_cpu * overhead
     print()
     print(f"one 10-minute record of 50 sensors at 50 Hz: {big_cpu:.2f} CPU s ({big_s:.1f} s wall "
-          f"here) to read and identify (+{big_mb:.0f} MB peak); CPU per record in a Dask "
-          f"worker / in the serial loop: {overhead:.2f}; wall-clock efficiency of 2 workers "
-          f"here {eff:.2f}")
+          f"here) to read and identify (+{big_mb:.0f} MB peak); CPU per record of the Dask run "
+          f"(driver, scheduler and worker processes) / of the serial loop: {overhead:.2f}; "
+          f"wall-clock efficiency of 2 workers here {eff:.2f}")
     print(f"a year of hourly records on 100 bridges = {n_rec:,} records = "
           f"{cpu / 3600:,.0f} CPU hours")
     print()
