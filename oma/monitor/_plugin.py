@@ -19,8 +19,6 @@ class WarmUp(WorkerPlugin):
         Its keyword arguments.
     """
 
-    idempotent = True
-
     def __init__(self, method: str = "ssi-cov", identify_options=None):
         self.method = method
         self.identify_options = identify_options

@@ -106,19 +106,33 @@ def dask_client(scheduler=None, workers=None, *, connect_timeout: float = 3.0):
             cluster.close()
 
 
-def warm_workers(client, method: str = "ssi-cov", identify_options=None) -> None:
+@contextmanager
+def warm_workers(client, method: str = "ssi-cov", identify_options=None):
     """Warm every worker of ``client`` up (imports, compiled kernels) before the records.
 
-    Registers :class:`oma.monitor._plugin.WarmUp`, which also warms workers that
-    join later; returns when the current workers are done.  A cluster that
-    refuses plugins is left as it is (its first records pay the warm-up).
+    A context manager: registers :class:`oma.monitor._plugin.WarmUp` (which also
+    warms workers that join or restart while it is registered), waits for the
+    current workers, and unregisters it on exit, so a shared cluster keeps no
+    trace of the run.  A cluster that refuses plugins is left as it is (its
+    first records pay the warm-up).
     """
+    import uuid
+
     from ._plugin import WarmUp
 
+    name = f"oma-monitor-warm-up-{uuid.uuid4().hex[:8]}"
     try:
-        client.register_plugin(WarmUp(method, identify_options), name="oma-monitor-warm-up")
+        client.register_plugin(WarmUp(method, identify_options), name=name)
     except Exception:  # noqa: BLE001  (an old or locked-down cluster: no warm-up)
-        pass
+        name = None
+    try:
+        yield
+    finally:
+        if name is not None:
+            try:
+                client.unregister_worker_plugin(name)
+            except Exception:  # noqa: BLE001  (a cluster gone already)
+                pass
 
 
 def _n_workers(client) -> int:

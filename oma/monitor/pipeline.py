@@ -283,10 +283,10 @@ def run(records, out=None, temperature=None, train_records=None, train_until=Non
         if todo:
             try:
                 with dask_client(scheduler, workers, connect_timeout=connect_timeout) as client:
-                    warm_workers(client, method, identify_options)
-                    map_records(client, identify_record, todo,
-                                args=(method, identify_options, read_options),
-                                on_result=on_result)
+                    with warm_workers(client, method, identify_options):
+                        map_records(client, identify_record, todo,
+                                    args=(method, identify_options, read_options),
+                                    on_result=on_result)
             finally:
                 writer.flush()
         wanted = {str(p) for p in paths}

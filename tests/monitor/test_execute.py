@@ -70,3 +70,21 @@ def test_local_workers_get_the_quiet_settings():
     import dask
 
     assert dask.config.get("distributed.worker.profile.enabled") is True  # this process: as it was
+
+
+def test_workers_are_warm_before_the_records_and_the_cluster_keeps_no_plugin():
+    from oma.monitor.execute import warm_workers
+
+    def loaded():
+        import sys
+
+        return "oma.identify" in sys.modules and "pandas" in sys.modules
+
+    with dask_client(None, 1) as client:
+        assert list(client.run(loaded).values()) == [False]  # a fresh worker process
+        with warm_workers(client, "ssi-cov", {"orders": range(2, 13, 2)}):
+            assert list(client.run(loaded).values()) == [True]
+            plugins = client.run(lambda dask_worker: list(dask_worker.plugins))
+            assert any(p.startswith("oma-monitor-warm-up") for p in list(plugins.values())[0])
+        plugins = client.run(lambda dask_worker: list(dask_worker.plugins))
+        assert not any(p.startswith("oma-monitor-warm-up") for p in list(plugins.values())[0])
