@@ -79,9 +79,12 @@ class ModalSet:
         ``'certain'`` (stable over a wide range of model orders and record
         segments), ``'uncertain'`` (found by only some orders / segments, or
         with a large spread) or ``'suspect'`` (an estimate known to be
-        unreliable, e.g. FDD half-power damping, or a shape of low MPC);
-        ``''`` when not assessed.  ``meta['quality_reasons']`` (one text per
-        mode) says why, when the identifier gives it.
+        unreliable, e.g. a shape of low MPC); ``''`` when not assessed.
+        ``meta['quality_reasons']`` (one text per mode) says why, and
+        ``meta['damping_quality']`` classes the damping on its own (e.g.
+        'suspect' for FDD's half-power damping), when the identifier gives
+        them; :meth:`to_dict` writes both into each mode ('quality_reason',
+        'damping_quality').
     method : str
         The identification method or 'analytical'.
     meta : mapping
@@ -248,6 +251,11 @@ class ModalSet:
                  "n_poles": int(self.n_poles[i]),
                  "mpc": _num(self.mpc[i]), "mpd": _num(self.mpd[i]),
                  "quality": self.quality[i]}
+            for key, name in (("quality_reasons", "quality_reason"),
+                              ("damping_quality", "damping_quality")):
+                v = self.meta.get(key)
+                if isinstance(v, (list, tuple)) and len(v) == self.n_modes:
+                    m[name] = str(v[i] or "")
             if self.modal_mass is not None:
                 m["modal_mass"] = float(self.modal_mass[i])
             modes.append(m)
@@ -311,7 +319,8 @@ class ModalSet:
 
 #: meta keys that hold one value per mode (cut and reordered with the modes)
 PER_MODE_META = ("mpc", "quality_reasons", "order_range", "jackknife_found",
-                 "frequency_std_jackknife", "damping_std_jackknife", "bell_lines")
+                 "frequency_std_jackknife", "damping_std_jackknife", "bell_lines",
+                 "damping_quality")
 
 
 def _per_mode_meta(meta, idx, n):

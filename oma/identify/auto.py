@@ -83,8 +83,10 @@ def identify(record: Record, method: str = "ssi-cov", *, orders=range(2, 121, 2)
     over the model orders; FDD / EFDD use the spread over 4 record quarters
     divided by 2.  ``quality`` is 'certain', 'uncertain' (few orders, found
     in fewer than 75 % of the jackknife segments, or a frequency std above
-    1 %) or 'suspect' (complex shape, MPC < 0.5; FDD's half-power damping,
-    see ``meta['damping_note']``); ``meta['quality_reasons']`` says why.
+    1 %) or 'suspect' (complex shape, MPC < 0.5); ``meta['quality_reasons']``
+    says why.  The damping has its own class, ``meta['damping_quality']``
+    (the mode's, 'uncertain' when its std is half the damping or more; FDD's
+    half-power damping is always 'suspect', see ``meta['damping_note']``).
 
     Parameters
     ----------
@@ -403,6 +405,10 @@ def _quality_from_jackknife(modes, jk, replicates: str):
         if why:
             reasons[m] = "; ".join(v for v in [reasons[m]] + why if v)
     meta["quality_reasons"] = reasons
+    # the damping's own class: as the mode's, 'uncertain' when its std reaches half of it
+    meta["damping_quality"] = [
+        q if q == "suspect" or (np.isfinite(zs) and zs < 0.5 * z) else "uncertain"
+        for q, zs, z in zip(quality, zstd, modes.damping_ratio)]
     return modes.with_(frequency_std=fstd, damping_std=zstd, quality=tuple(quality), meta=meta)
 
 
@@ -482,8 +488,8 @@ def run_identification(record: Record, method: str = "ssi-cov", *, orders=range(
 _FDD_NOTE = ("FDD damping comes from the half-power bandwidth of the first singular value: "
              "biased by the Welch window and the line spacing (often by a factor 2 or more); "
              "use efdd or a state-space method for damping")
-_EFDD_NOTE = ("EFDD damping comes from the decay of one SDOF bell's correlation function; no "
-              "spread over model orders or segments is available")
+_EFDD_NOTE = ("EFDD damping comes from the decay of one SDOF bell's correlation function; its "
+              "spread is that over 4 record quarters (no spread over model orders)")
 
 
 def _fdd_segments(rec, modes, fn, method_options, k: int = 4):
@@ -492,17 +498,23 @@ def _fdd_segments(rec, modes, fn, method_options, k: int = 4):
     Each segment is analysed at the modes' frequencies; the standard deviation
     of the k estimates divided by sqrt(k) estimates that of the full record
     (each segment has 1 / k of the data).  Kept as the std when every segment
-    finds the mode, else the mode becomes 'uncertain'.
+    finds the mode (within 5 %); a mode that some segment misses, or whose
+    frequency std exceeds 1 %, becomes 'uncertain'.  The damping of EFDD is
+    'certain' (``meta['damping_quality']``) when its std is below half the
+    damping; FDD's half-power damping stays 'suspect'.
     """
     n = rec.n_samples
     edges = np.linspace(0, n, k + 1).astype(int)
     f_seg = np.full((k, modes.n_modes), np.nan)
     z_seg = np.full((k, modes.n_modes), np.nan)
     opts = {key: v for key, v in method_options.items() if key not in ("nperseg", "noverlap")}
+    import warnings
+
     for j, (a, b) in enumerate(zip(edges[:-1], edges[1:])):
         seg = rec.select(time=(a / rec.fs, b / rec.fs))
-        try:      # with frequencies given, neither method warns
-            got = fn(seg, frequencies=list(modes.frequency_hz), **opts)
+        try:      # a quarter's own warnings (a bell too narrow) are not the record's
+            with warnings.catch_warnings(record=True):
+                got = fn(seg, frequencies=list(modes.frequency_hz), **opts)
         except ValueError:
             continue
         for m, fm in enumerate(modes.frequency_hz):
@@ -512,32 +524,50 @@ def _fdd_segments(rec, modes, fn, method_options, k: int = 4):
             if abs(got.frequency_hz[i] / fm - 1) < 0.05:
                 f_seg[j, m], z_seg[j, m] = got.frequency_hz[i], got.damping_ratio[i]
     ok = np.all(np.isfinite(f_seg), axis=0)
-    fstd = np.where(ok, np.nanstd(f_seg, axis=0, ddof=1) / np.sqrt(k), np.nan)
-    zstd = np.where(ok, np.nanstd(z_seg, axis=0, ddof=1) / np.sqrt(k), np.nan)
+    fstd = np.full(modes.n_modes, np.nan)
+    zstd = np.full(modes.n_modes, np.nan)
+    if ok.any():
+        fstd[ok] = np.std(f_seg[:, ok], axis=0, ddof=1) / np.sqrt(k)
+        zstd[ok] = np.std(z_seg[:, ok], axis=0, ddof=1) / np.sqrt(k)
     quality = list(modes.quality)
     meta = dict(modes.meta)
     reasons = list(meta.get("quality_reasons", [""] * modes.n_modes))
-    for m in np.flatnonzero(~ok):
-        if quality[m] == "certain":
+    dq = list(meta.get("damping_quality", [""] * modes.n_modes))
+    for m in range(modes.n_modes):
+        why = []
+        if not ok[m]:
+            why.append(f"found in {int(np.isfinite(f_seg[:, m]).sum())} of {k} record quarters")
+        elif fstd[m] > 0.01 * modes.frequency_hz[m]:
+            why.append(f"frequency std {100 * fstd[m] / modes.frequency_hz[m]:.1f} % > 1 %")
+        if why and quality[m] == "certain":
             quality[m] = "uncertain"
-        reasons[m] = "; ".join(v for v in (reasons[m], "not found in every record quarter") if v)
+        reasons[m] = "; ".join(v for v in [reasons[m]] + why if v)
+        if dq[m] == "uncertain" and ok[m] and zstd[m] < 0.5 * modes.damping_ratio[m]:
+            dq[m] = "certain"
     meta["quality_reasons"] = reasons
+    meta["damping_quality"] = dq
     meta["uncertainty"] = (f"standard deviation over {k} record segments / sqrt({k}) "
                            "(batch means)")
     return modes.with_(frequency_std=fstd, damping_std=zstd, quality=tuple(quality), meta=meta)
 
 
 def _fdd_quality(modes, method):
-    meta = dict(modes.meta)
-    if method == "fdd":
-        quality = ("suspect",) * modes.n_modes
-        meta["quality_reasons"] = ["damping from the half-power bandwidth"] * modes.n_modes
-        meta["damping_note"] = _FDD_NOTE
-    else:
-        quality = ("uncertain",) * modes.n_modes
-        meta["quality_reasons"] = ["damping from one SDOF bell, no spread available"] * \
-            modes.n_modes
-        meta["damping_note"] = _EFDD_NOTE
+    """Quality classes of FDD / EFDD modes: the class speaks of the frequency and the
+    shape ('certain'; 'suspect' for a complex shape, MPC < 0.5; the record quarters may
+    lower it, see :func:`_fdd_segments`); the damping has its own class in
+    ``meta['damping_quality']`` (FDD: 'suspect', the half-power bandwidth; EFDD:
+    'uncertain' until the quarters agree) and its caveat in ``meta['damping_note']``."""
     from ..modal.criteria import mpc, mpd
 
-    return modes.with_(quality=quality, meta=meta, mpc=mpc(modes.shapes), mpd=mpd(modes.shapes))
+    meta = dict(modes.meta)
+    mp = mpc(modes.shapes)
+    quality = tuple("suspect" if v < 0.5 else "certain" for v in mp)
+    reasons = [f"complex shape (MPC {v:.2f})" if v < 0.5 else "" for v in mp]
+    if method == "fdd":
+        meta["damping_quality"] = ["suspect"] * modes.n_modes
+        meta["damping_note"] = _FDD_NOTE
+    else:
+        meta["damping_quality"] = ["uncertain"] * modes.n_modes
+        meta["damping_note"] = _EFDD_NOTE
+    meta["quality_reasons"] = reasons
+    return modes.with_(quality=quality, meta=meta, mpc=mp, mpd=mpd(modes.shapes))

@@ -116,8 +116,22 @@ def test_fdd_damping_is_flagged(chain_case):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         ms = identify(rec, method="fdd")
-    assert ms.quality == ("suspect",) * ms.n_modes
+    # the frequencies and shapes are sound (every quarter finds them, std < 1 %): the
+    # mode is 'certain'; its half-power damping is flagged on its own
+    assert ms.quality == ("certain",) * ms.n_modes
+    assert ms.meta["damping_quality"] == ["suspect"] * ms.n_modes
     assert "half-power" in ms.meta["damping_note"]
-    assert all("half-power" in r for r in ms.meta["quality_reasons"])
+    d = ms.to_dict()["modes"]
+    assert [m["damping_quality"] for m in d] == ["suspect"] * ms.n_modes
     assert np.all(ms.frequency_std > 0) and np.all(ms.frequency_std < 0.01 * ms.frequency_hz)
     assert fdd(rec).n_modes == ms.n_modes
+
+
+def test_state_space_damping_quality(chain_case):
+    """SSI-cov: the damping's class is the mode's unless its std reaches half of it."""
+    rec, _ = chain_case
+    ms = identify(rec, orders=range(2, 41, 2))
+    dq = ms.meta["damping_quality"]
+    for q, d, z, zs in zip(ms.quality, dq, ms.damping_ratio, ms.damping_std):
+        assert d == (q if zs < 0.5 * z else "uncertain")
+    assert ms.select([0]).meta["damping_quality"] == dq[:1]
