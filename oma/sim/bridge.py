@@ -200,17 +200,46 @@ _MAX_TENSION = 1.0e3
 #: a family whose frequencies no uniform girder under tension matches within this RMS
 #: (relative) keeps the pure-bending basis
 _TENSION_FIT_TOL = 0.03
+#: the price of a mode of the girder that the family lacks (not identified), as a relative
+#: frequency misfit: a skip must buy more than this
+_SKIP_COST = 0.03
+
+
+def _match(logf: np.ndarray, half_log_lam: np.ndarray, gamma: float, n_skip: int):
+    """Monotone assignment of the frequencies (sorted logs) to girder modes, skipping at most
+    ``n_skip`` modes below the highest one used: ``(cost, indices)`` with cost the sum of
+    squared log misfits at scale ``gamma`` plus ``_SKIP_COST^2`` per skipped mode."""
+    n, N = logf.size, half_log_lam.size
+    res2 = (logf[:, None] - gamma - half_log_lam[None, :]) ** 2       # n x N
+    pen = _SKIP_COST ** 2
+    D = np.full((n, N), np.inf)
+    back = np.zeros((n, N), dtype=np.int64)
+    D[0, :n_skip + 1] = res2[0, :n_skip + 1] + pen * np.arange(n_skip + 1)
+    for j in range(1, n):
+        for k in range(j, min(N, j + n_skip + 1)):
+            prev = D[j - 1, :k] + pen * (k - 1 - np.arange(k))
+            i = int(np.argmin(prev))
+            D[j, k], back[j, k] = prev[i] + res2[j, k], i
+    k = int(np.argmin(D[n - 1]))
+    cost = float(D[n - 1, k])
+    idx = [k]
+    for j in range(n - 1, 0, -1):
+        k = int(back[j, k])
+        idx.append(k)
+    return cost, np.array(idx[::-1])
 
 
 def fit_tension(spans, frequency_hz) -> tuple[float, float]:
     """The tension ``r`` (1/m^2) of the continuous girder whose frequency ratios match a
     family of modes (:func:`continuous_beam_modes`).
 
-    The frequencies, taken in order as the lowest modes of one family (bending, or the
-    torsion of a girder on two deck lines), fix ``r`` through their ratios: on two spans
-    12 + 15 m the first two frequencies are 1.81 apart with pure bending (``r = 0``) and
-    1.25 (the span ratio) for a string.  ``r`` minimises the RMS of
-    ``log f_j - log(c sqrt(lam_j(r)))`` over ``r`` and the scale ``c``.
+    The frequencies of one family (bending, or the torsion of a girder on two deck lines)
+    fix ``r`` through their ratios: on two spans 12 + 15 m the first two frequencies are
+    1.81 apart with pure bending (``r = 0``) and 1.25 (the span ratio) for a string.
+    ``r`` and the scale ``c`` minimise the squared misfits ``log f_j - log(c sqrt(lam_k(r)))``
+    with each frequency taken as one of the girder's modes in order; a girder mode that
+    the family lacks (a mode not identified) may be skipped at the price of a 3 %
+    misfit.
 
     Parameters
     ----------
@@ -223,7 +252,7 @@ def fit_tension(spans, frequency_hz) -> tuple[float, float]:
     -------
     tension : float
         ``r``, 1/m^2 (0 for one frequency, one span, or a family that no tension
-        matches within 3 %).
+        matches within 3 % RMS).
     rms : float
         The RMS relative misfit of the frequencies at that ``r`` (NaN when not fitted).
     """
@@ -234,30 +263,48 @@ def fit_tension(spans, frequency_hz) -> tuple[float, float]:
     L = float(sum(spans))
     xs = np.cumsum(spans)[:-1]
     unit = (math.pi / max(spans)) ** 2          # r in units of k^2 of the longest span
-    K = int(max(400, 8 * f.size + 20))
+    n_skip = min(f.size, 4)
+    N = f.size + n_skip
+    K = int(max(400, 8 * N + 20))
     logf = np.log(f)
 
-    def cost(rho):
-        lam = _ritz_eigenvalues(L, xs, f.size, rho * unit, K)
-        res = logf - 0.5 * np.log(lam)
-        return float(np.sqrt(np.mean((res - res.mean()) ** 2)))
+    def fit(rho):
+        """(cost, rms misfit) at tension ``rho`` with the scale and the skips that fit best."""
+        hl = 0.5 * np.log(_ritz_eigenvalues(L, xs, N, rho * unit, K))
+        best = (np.inf, np.inf)
+        for k0 in range(min(2, n_skip + 1)):       # the lowest frequency: girder mode 1 or 2
+            idx = k0 + np.arange(f.size)
+            for _ in range(6):
+                gamma = float(np.mean(logf - hl[idx]))
+                cost, new = _match(logf, hl, gamma, n_skip)
+                if np.array_equal(new, idx):
+                    break
+                idx = new
+            gamma = float(np.mean(logf - hl[idx]))
+            res = logf - gamma - hl[idx]
+            n_skipped = int(idx[-1] + 1 - f.size)
+            cost = float(np.sum(res ** 2) + _SKIP_COST ** 2 * n_skipped)
+            if cost < best[0]:
+                best = (cost, float(np.sqrt(np.mean(res ** 2))))
+        return best
 
     grid = np.concatenate([[0.0], np.logspace(-3, math.log10(_MAX_TENSION), 25)])
-    c = np.array([cost(g) for g in grid])
-    i = int(np.argmin(c))
-    rho, best = grid[i], c[i]
+    fits = [fit(g) for g in grid]
+    i = int(np.argmin([c for c, _ in fits]))
+    rho, (best, rms) = grid[i], fits[i]
     if 0 < i:
         from scipy.optimize import minimize_scalar
 
         lo = math.log(grid[i - 1]) if i > 1 else math.log(grid[1]) - 2.0
         hi = math.log(grid[min(i + 1, grid.size - 1)])
-        opt = minimize_scalar(lambda u: cost(math.exp(u)), bounds=(lo, hi), method="bounded",
+        opt = minimize_scalar(lambda u: fit(math.exp(u))[0], bounds=(lo, hi), method="bounded",
                               options={"xatol": 1e-3})
         if opt.fun < best:
-            rho, best = math.exp(opt.x), float(opt.fun)
-    if best > _TENSION_FIT_TOL:
-        return 0.0, best
-    return float(rho * unit), best
+            rho = math.exp(opt.x)
+            best, rms = fit(rho)
+    if rms > _TENSION_FIT_TOL:
+        return 0.0, rms
+    return float(rho * unit), rms
 
 
 def _ritz_terms(L: float, n: int, r: float) -> int:

@@ -243,6 +243,9 @@ def test_fit_tension_recovers_the_tension_from_the_frequency_ratios():
         assert rms < 1e-4
         # two modes fix it as well
         assert fit_tension(sp, f[:2])[0] == pytest.approx(r, rel=1e-2)
+        # a mode the identification missed is skipped, not matched to the wrong girder mode
+        for drop in (0, 1, 3):
+            assert fit_tension(sp, np.delete(f, drop))[0] == pytest.approx(r, rel=1e-2)
     lam = continuous_beam_modes(sp, 5)[0]
     assert fit_tension(sp, 3.0 * np.sqrt(lam))[0] < 1e-3     # pure bending
     # frequencies that no uniform girder has: the pure-bending basis, with its misfit
