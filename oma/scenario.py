@@ -71,7 +71,7 @@ _TOP_KEYS = ("bridge", "sensors", "ambient", "passages", "trains", "track", "tit
 _BRIDGE_KEYS = ("span", "spans", "mass_per_length", "decks", "beam", "continuous", "name")
 _CONTINUOUS_KEYS = ("spans",)
 _TRACK_TABLE_KEYS = ("kind", "sleeper_spacing", "distribution", "rail_EI", "foundation_modulus",
-                     "ballast_depth", "first_sleeper")
+                     "ballast_depth", "first_sleeper", "approach_modulus")
 #: how a ballasted track spreads the loads when the file does not say: "rail", the rail pair as
 #: a beam on the elastic support of pads, sleepers and ballast (what EN 1991-2 6.3.6.2
 #: simplifies to a quarter, a half and a quarter on three sleepers: "en1991")
@@ -81,6 +81,10 @@ BALLASTED_RAIL_EI = 2 * RAIL_EI_UIC60
 #: support modulus of the rail pair on pads, sleepers and ballast, N/m^2 (pads and ballast
 #: in series, e.g. 3e8 and 1.2e8 N/m per sleeper 0.6 m apart)
 BALLASTED_FOUNDATION_MODULUS = 1.4e8
+#: support modulus of the rail pair on the approaches as a fraction of the deck's: ballast on
+#: the embankment's subgrade is softer than ballast on a concrete deck (pads 3e8 and subgrade
+#: 8e7 N/m per sleeper in series against pads and deck ballast 1.2e8 N/m)
+APPROACH_MODULUS_RATIO = 0.7
 #: the ``[track]`` kinds and the load spread each stands for
 TRACK_KINDS = {"ballasted": "sleepers", "slab": "boef", "none": "none"}
 #: default foundation modulus of the rail pads of a slab track, N/m^2
@@ -123,6 +127,10 @@ class TrackSpec:
         'rail' distribution: x of the first sleeper after the entry support, m (default
         half a spacing).  The sleepers are fixed on the deck: each takes the rail's share
         at its distance from the axle, so the load reaches the deck at the sleepers only.
+    approach_modulus : float or None
+        'rail' distribution: support modulus of the rail pair on the approaches, N/m^2
+        (default 0.7 times the deck's: the embankment is softer than a concrete deck).
+        The shares are the exact reactions of the rail on these discrete supports.
     """
 
     kind: str = "ballasted"
@@ -132,6 +140,7 @@ class TrackSpec:
     ballast_depth: float = 0.0
     distribution: str = BALLASTED_DISTRIBUTION
     first_sleeper: float | None = None
+    approach_modulus: float | None = None
 
     def load_spread(self) -> LoadSpread:
         """The distribution of each axle load over the deck (:func:`oma.sim.load_spread`)."""
@@ -139,6 +148,8 @@ class TrackSpec:
             EI = self.rail_EI if self.rail_EI is not None else BALLASTED_RAIL_EI
             k = (self.foundation_modulus if self.foundation_modulus is not None
                  else BALLASTED_FOUNDATION_MODULUS)
+            k_app = (self.approach_modulus if self.approach_modulus is not None
+                     else APPROACH_MODULUS_RATIO * k)
             sp = load_spread("boef", self.sleeper_spacing, rail_EI=EI, foundation_modulus=k,
                              fixed_sleepers=True, first_sleeper=self.first_sleeper)
             beta = (k / (4 * EI)) ** 0.25
@@ -146,9 +157,10 @@ class TrackSpec:
             return LoadSpread(sp.offsets, sp.weights, "boef",
                               f"each axle load spread by the rail over the sleepers "
                               f"{self.sleeper_spacing:g} m apart, fixed on the deck (the first "
-                              f"{first:g} m after the support), as a beam on an elastic "
-                              f"foundation (rail EI {EI:.3g} N m^2, support modulus {k:.3g} N/m^2: "
-                              f"characteristic length {1 / beta:.2f} m)", sleepers=sp.sleepers)
+                              f"{first:g} m after the support), the rail a beam on their elastic "
+                              f"supports (rail EI {EI:.3g} N m^2, support modulus {k:.3g} N/m^2 "
+                              f"on the deck, {k_app:.3g} N/m^2 on the approaches; characteristic "
+                              f"length {1 / beta:.2f} m)", sleepers=sp.sleepers, rail=(EI, k, k_app))
         if self.kind == "slab":
             return load_spread("boef", self.sleeper_spacing,
                                rail_EI=self.rail_EI if self.rail_EI is not None else RAIL_EI_UIC60,
@@ -668,6 +680,15 @@ def _parse_track(c: _Ctx, t) -> TrackSpec:
         depth = c.num(t["ballast_depth"], "track.ballast_depth", unit="m", nonneg=True)
         if depth > 2.0:
             raise c.err("track.ballast_depth", f"{depth:g} m is implausible (limit 2 m); give it in m")
+    for key in ("approach_modulus",):
+        if key in t:
+            if not (kind == "ballasted" and distribution == "rail"):
+                raise c.err(f"track.{key}", f"{key} belongs to a ballasted track with distribution "
+                                            f"= \"rail\"; kind = {kind!r}"
+                                            + (f" with distribution = {distribution!r}"
+                                               if kind == "ballasted" else "")
+                                            + " does not use it: remove it")
+            out[key] = c.num(t[key], f"track.{key}", unit="N/m^2", positive=True)
     first = None
     if "first_sleeper" in t:
         if not (kind == "ballasted" and distribution == "rail"):
@@ -683,7 +704,8 @@ def _parse_track(c: _Ctx, t) -> TrackSpec:
                                                f"spacing ({spacing:g} m): the first sleeper lies "
                                                "within one spacing of the entry support")
     spec = TrackSpec(kind, spacing, out.get("rail_EI"), out.get("foundation_modulus"), depth,
-                     distribution if kind == "ballasted" else BALLASTED_DISTRIBUTION, first)
+                     distribution if kind == "ballasted" else BALLASTED_DISTRIBUTION, first,
+                     out.get("approach_modulus"))
     try:
         spec.load_spread()
     except ValueError as exc:

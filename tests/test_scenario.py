@@ -364,15 +364,21 @@ def test_track_table_of_the_contract_parses(tmp_path):
     assert sp.sleepers == (0.6, pytest.approx(0.3))
     xs = sp.sleeper_x(15.0)
     assert_allclose(np.diff(xs), 0.6) and np.any(np.isclose(xs, 0.3))
-    shares = sp.sleeper_shares([7.5, 7.8, 0.0], xs)
-    assert_allclose(shares.sum(axis=1), 1.0)
-    # an axle over a sleeper: the BOEF pressure times the spacing, 0.39 / 0.25 / 0.08
-    # (a rail on discrete supports gives 0.386 / 0.252 / 0.084)
+    shares = sp.sleeper_shares([7.5, 7.8, 0.0], xs, 15.0)
+    assert_allclose(shares.sum(axis=1), 1.0, atol=1e-6)
+    # an axle over a sleeper: the rail on discrete supports gives 0.386 / 0.252 / 0.084
+    # (the BOEF pressure times the spacing: 0.388 / 0.253 / 0.084)
     at = shares[0][np.argsort(np.abs(xs - 7.5))[:5]]
-    assert_allclose(sorted(at, reverse=True)[:5], [0.386, 0.252, 0.252, 0.084, 0.084], atol=6e-3)
+    assert_allclose(sorted(at, reverse=True)[:5], [0.386, 0.252, 0.252, 0.084, 0.084], atol=2e-3)
+    # the approaches are softer (0.7 x the deck's modulus by default): an axle on the
+    # abutment hands the deck more than half its load
+    assert sp.rail[2] == pytest.approx(0.7 * sp.rail[1])
+    assert 0.5 < shares[2][(xs > 0) & (xs < 15.0)].sum() < 0.7
     assert "sleepers 0.6 m apart, fixed on the deck" in rail.track.description
     moved = load_scenario(_setup(tmp_path, _with_track('[track]\nfirst_sleeper = 0.1\n')))
     assert moved.track.load_spread().sleepers == (0.6, pytest.approx(0.1))
+    stiff = load_scenario(_setup(tmp_path, _with_track('[track]\napproach_modulus = 2.0e8\n')))
+    assert stiff.track.load_spread().rail[2] == 2.0e8
     implied = load_scenario(_setup(tmp_path, _with_track('[track]\nfoundation_modulus = 1.4e8\n')))
     assert implied.track.distribution == "rail"
     assert_allclose(implied.track.load_spread().weights, rail.track.load_spread().weights)
@@ -381,6 +387,8 @@ def test_track_table_of_the_contract_parses(tmp_path):
 
 @pytest.mark.parametrize("table, message", [
     ('[track]\nfirst_sleeper = 0.7\n', r"track\.first_sleeper: 0.7 m must be less than the sleeper"),
+    ('[track]\nkind = "slab"\napproach_modulus = 1e8\n',
+     r"track\.approach_modulus: approach_modulus belongs to a ballasted track"),
     ('[track]\ndistribution = "en1991"\nfirst_sleeper = 0.3\n',
      r"track\.first_sleeper: first_sleeper belongs to a ballasted track with distribution"),
     ('[track]\nkind = "ballast"\n', r"track\.kind: 'ballast' must be one of 'ballasted', 'slab', 'none'"),

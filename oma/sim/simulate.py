@@ -186,7 +186,7 @@ def shape_table(bridge: BridgeModel, track_y: float, load_spread=None):
         on = (xs > 0.0) & (xs < L)
         phi = np.zeros((xs.size, bridge.n_modes))
         phi[on] = bridge.along(xs[on]) * across
-        tab = _mm(load_spread.sleeper_shares(x, xs), phi)
+        tab = _mm(load_spread.sleeper_shares(x, xs, L), phi)
         dx = float(x[1] - x[0])
         tab1 = np.gradient(tab, dx, axis=0)
         tab2 = np.gradient(tab1, dx, axis=0)

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -597,6 +598,12 @@ class LoadSpread:
         ``weight(d) * spacing / grid step`` (interpolated), normalised so that the
         sleepers of the whole track take the axle load.  None (default): the points
         ``x + offsets`` move with the axle.
+    rail : (float, float, float) or None
+        With ``sleepers``: ``(rail_EI, modulus, approach_modulus)`` (N m^2, N/m^2, N/m^2):
+        the shares are then the exact static reactions of the rail as a beam on
+        discrete elastic supports (:func:`rail_on_sleepers`), ``modulus * spacing`` per
+        sleeper on the deck and ``approach_modulus * spacing`` per sleeper beyond its
+        ends, so that an axle near an abutment hands the approach its own share.
     """
 
     offsets: np.ndarray
@@ -604,6 +611,7 @@ class LoadSpread:
     kind: str = "custom"
     description: str = ""
     sleepers: tuple | None = None
+    rail: tuple | None = None
 
     def __post_init__(self):
         o = np.atleast_1d(np.asarray(self.offsets, float)).copy()
@@ -636,6 +644,18 @@ class LoadSpread:
                 raise ValueError("LoadSpread: with fixed sleepers the offsets are the kernel's "
                                  "grid: at least 3, increasing")
             object.__setattr__(self, "sleepers", (spacing, first))
+        if self.rail is not None:
+            if self.sleepers is None:
+                raise ValueError("LoadSpread: rail=(EI, modulus, approach_modulus) needs fixed "
+                                 "sleepers (sleepers=(spacing, first))")
+            try:
+                rail = tuple(float(v) for v in self.rail)
+            except (TypeError, ValueError):
+                rail = ()
+            if len(rail) != 3 or not all(math.isfinite(v) and v > 0 for v in rail):
+                raise ValueError(f"LoadSpread: rail={self.rail!r} must be (rail_EI N m^2, modulus "
+                                 "N/m^2, approach_modulus N/m^2), all > 0")
+            object.__setattr__(self, "rail", rail)
         if not self.description:
             object.__setattr__(self, "description",
                                "each axle load at one point of the deck (point loads)"
@@ -659,13 +679,25 @@ class LoadSpread:
         """Largest distance (m) from the axle that carries load."""
         return float(np.max(np.abs(self.offsets)))
 
-    def sleeper_shares(self, x, sleeper_x) -> np.ndarray:
+    def sleeper_shares(self, x, sleeper_x, length: float | None = None) -> np.ndarray:
         """Share of an axle load at ``x`` that each sleeper at ``sleeper_x`` takes, shape
-        ``(len(x), len(sleeper_x))`` (rows sum to 1 when ``sleeper_x`` covers the kernel
-        around every ``x``).  Only for fixed sleepers (``sleepers`` given)."""
+        ``(len(x), len(sleeper_x))`` (rows sum to 1 when ``sleeper_x`` covers the reach
+        around every ``x``).  Only for fixed sleepers (``sleepers`` given); with ``rail``
+        the girder ``length`` (m) says which sleepers lie on the deck."""
         if self.sleepers is None:
             raise ValueError("sleeper_shares needs fixed sleepers (LoadSpread.sleepers)")
-        d = np.subtract.outer(np.asarray(sleeper_x, float), np.atleast_1d(np.asarray(x, float))).T
+        x = np.atleast_1d(np.asarray(x, float))
+        xs = np.asarray(sleeper_x, float)
+        if self.rail is not None:
+            if length is None:
+                raise ValueError("sleeper_shares: give the girder length (m) for a rail on "
+                                 "sleepers: the deck's and the approaches' supports differ")
+            EI, k, k_app = self.rail
+            spacing = self.sleepers[0]
+            deck = (xs > 0.0) & (xs < float(length))
+            support = np.where(deck, k, k_app) * spacing
+            return rail_on_sleepers(x, xs, support, EI)
+        d = np.subtract.outer(xs, x).T
         dens = np.interp(d, self.offsets, self.weights, left=0.0, right=0.0)
         tot = dens.sum(axis=1, keepdims=True)
         return np.divide(dens, tot, out=np.zeros_like(dens), where=tot > 0)
@@ -674,13 +706,92 @@ class LoadSpread:
         """x of every sleeper that can carry load of an axle on a girder ``length`` m long:
         those on the deck and, beyond both ends, as far as the kernel reaches (m)."""
         spacing, first = self.sleepers
-        reach = self.extent + spacing
+        reach = 1.5 * self.extent + spacing
         k0 = math.floor((-reach - first) / spacing)
         k1 = math.ceil((length + reach - first) / spacing)
         return first + spacing * np.arange(k0, k1 + 1)
 
     def __repr__(self) -> str:
         return f"<LoadSpread {self.kind}: {self.description}>"
+
+
+def rail_on_sleepers(x, sleeper_x, support, rail_EI: float) -> np.ndarray:
+    """Reactions of a rail on discrete elastic supports under a unit load: share of an axle
+    load at each ``x`` taken by each sleeper, shape ``(len(x), len(sleeper_x))``.
+
+    The rail is an Euler-Bernoulli beam (Hermite elements, a twelfth of the sleeper
+    spacing long) resting on one spring per sleeper; it runs on two characteristic
+    lengths beyond the outermost sleepers, where it is clamped.  By reciprocity the
+    reaction of sleeper ``s`` to a load at ``x`` is ``k_s w_s(x)``, with ``w_s`` the
+    rail's deflection under a unit load on sleeper ``s``: one banded solve per sleeper.
+
+    Parameters
+    ----------
+    x : array_like
+        Load positions, m.
+    sleeper_x : array_like
+        Sleeper positions, m, increasing and evenly spaced.
+    support : array_like
+        Stiffness of each sleeper's support (pads, sleeper, ballast in series), N/m.
+    rail_EI : float
+        Bending stiffness of the rail(s) that the supports carry, N m^2.
+
+    Returns
+    -------
+    ndarray
+        Reactions per unit load (each row sums to 1 for a load well inside the sleepers).
+    """
+    xs = np.asarray(sleeper_x, float)
+    k = np.broadcast_to(np.asarray(support, float), xs.shape)
+    if xs.size < 2 or np.any(np.diff(xs) <= 0):
+        raise ValueError("rail_on_sleepers: sleeper_x must hold two or more increasing positions")
+    W, x0, h = _rail_green(tuple(np.round(xs, 9)), tuple(np.round(k, 3)), float(rail_EI))
+    x = np.atleast_1d(np.asarray(x, float))
+    ne = W.shape[0] // 2 - 1
+    e = np.clip(np.floor((x - x0) / h).astype(np.int64), 0, ne - 1)
+    u = np.clip((x - x0) / h - e, 0.0, 1.0)
+    N = np.stack([1 - 3 * u ** 2 + 2 * u ** 3, h * (u - 2 * u ** 2 + u ** 3),
+                  3 * u ** 2 - 2 * u ** 3, h * (u ** 3 - u ** 2)], axis=1)
+    w = sum(N[:, c:c + 1] * W[2 * e + c] for c in range(4))
+    out = w * k[None, :]
+    out[(x < x0) | (x > x0 + ne * h)] = 0.0
+    return out
+
+
+@lru_cache(maxsize=32)
+def _rail_green(xs: tuple, k: tuple, EI: float):
+    """Rail deflections (DOF, sleeper) under a unit load on each sleeper (cached)."""
+    import scipy.linalg
+
+    xs_a, k_a = np.asarray(xs), np.asarray(k)
+    spacing = float(np.median(np.diff(xs_a)))
+    h = spacing / 12.0
+    beta = (float(np.median(k_a)) / spacing / (4.0 * EI)) ** 0.25
+    reach = h * math.ceil(2.0 * (2.0 * math.pi / beta) / h)   # a whole number of elements
+    x0 = xs_a[0] - reach
+    ne = int(round((xs_a[-1] - xs_a[0]) / h)) + 2 * int(round(reach / h))
+    n = 2 * (ne + 1)
+    ke = EI / h ** 3 * np.array([[12, 6 * h, -12, 6 * h], [6 * h, 4 * h * h, -6 * h, 2 * h * h],
+                                 [-12, -6 * h, 12, -6 * h], [6 * h, 2 * h * h, -6 * h, 4 * h * h]])
+    # banded storage, 3 sub- and 3 super-diagonals: ab[3 + i - j, j] = K[i, j]
+    ab = np.zeros((7, n))
+    for a in range(4):
+        for b in range(4):
+            ab[3 + a - b, np.arange(ne) * 2 + b] += ke[a, b]
+    nodes = np.rint((xs_a - x0) / h).astype(np.int64)
+    np.add.at(ab[3], 2 * nodes, k_a)
+    for d in (0, 1, n - 2, n - 1):   # clamped rail ends
+        for off in range(-3, 4):
+            j = d + off
+            if 0 <= j < n:
+                ab[3 + d - j, j] = 0.0   # row d
+                ab[3 + j - d, d] = 0.0   # column d
+        ab[3, d] = 1.0
+    F = np.zeros((n, xs_a.size))
+    F[2 * nodes, np.arange(xs_a.size)] = 1.0
+    W = scipy.linalg.solve_banded((3, 3), ab, F)
+    W.flags.writeable = False
+    return W, float(x0), float(h)
 
 
 def load_spread(kind: str = "sleepers", sleeper_spacing: float = 0.6, *,

@@ -131,7 +131,7 @@ def test_fixed_sleepers_static_deflection_is_the_sum_over_the_sleepers():
     force = Train("P", (MovingForce((0.0,), (P,)),))
     mid = [("mid", L / 2, 0.0)]
     for a in (L / 2, L / 2 + 0.15, 0.1):   # on a sleeper, between two, near the support
-        share = sp.sleeper_shares([a], xs)[0]
+        share = sp.sleeper_shares([a], xs, L)[0]
         assert share.sum() == pytest.approx(1.0)
         want = P / EI * sum(s * _ss_deflection(L / 2, x) for s, x in zip(share, xs) if 0 < x < L)
         m = PassageModel(b, force, Parked(a), load_spread=sp)
@@ -139,7 +139,7 @@ def test_fixed_sleepers_static_deflection_is_the_sum_over_the_sleepers():
                         quantity="displacement").record.data[0, -1]
         assert got == pytest.approx(want, rel=3e-3, abs=1e-9 * P / EI)
     # before the support part of the load is on the approach: less than the whole axle
-    share = sp.sleeper_shares([0.0], xs)[0]
+    share = sp.sleeper_shares([0.0], xs, L)[0]
     assert 0.4 < share[(xs > 0) & (xs < L)].sum() < 0.7
 
 
@@ -153,9 +153,43 @@ def test_fixed_sleepers_load_the_deck_at_the_sleepers_only():
     tab, tab1, tab2, x0, dx = simulate_module.shape_table(b, 0.0, sp)
     x = x0 + dx * np.arange(tab.shape[0])
     xs = sp.sleeper_x(L)
-    plain = sp.sleeper_shares(x, xs) @ np.where(((xs > 0) & (xs < L))[:, None], b.along(xs), 0.0)
+    plain = sp.sleeper_shares(x, xs, L) @ np.where(((xs > 0) & (xs < L))[:, None], b.along(xs), 0.0)
     assert_allclose(tab, plain, atol=1e-12)
     far = np.abs(x - L / 2) < 2.0
     assert_allclose(tab[far, 0], b.along(x[far])[:, 0], rtol=2e-3)
     assert np.all(tab[x < -sp.extent - 0.6] == 0.0)
     assert_allclose(tab1[far, 0], np.gradient(tab[:, 0], dx)[far], rtol=1e-6)
+
+
+def test_rail_on_sleepers_against_a_dense_solution():
+    """The banded rail-on-springs reactions equal a plain dense solve of the same beam, and
+    a softer approach takes less of an axle standing on the abutment."""
+    from oma.sim.track import rail_on_sleepers
+
+    xs = 0.3 + 0.6 * np.arange(-20, 21)
+    k = np.where(xs > 0, 8.57e7, 0.7 * 8.57e7)
+    got = rail_on_sleepers([0.0, 0.3, 2.05], xs, k, 1.28e7)
+    # dense reference: the same Hermite beam, unit load at x, reactions k w(x_s)
+    h, EI = 0.05, 1.28e7
+    x0 = xs[0] - 12.0
+    ne = int(round((xs[-1] + 12.0 - x0) / h))
+    n = 2 * (ne + 1)
+    ke = EI / h ** 3 * np.array([[12, 6 * h, -12, 6 * h], [6 * h, 4 * h * h, -6 * h, 2 * h * h],
+                                 [-12, -6 * h, 12, -6 * h], [6 * h, 2 * h * h, -6 * h, 4 * h * h]])
+    K = np.zeros((n, n))
+    for e in range(ne):
+        K[2 * e:2 * e + 4, 2 * e:2 * e + 4] += ke
+    nodes = np.rint((xs - x0) / h).astype(int)
+    K[2 * nodes, 2 * nodes] += k
+    free = np.setdiff1d(np.arange(n), [0, 1, n - 2, n - 1])
+    for row, xl in zip(got, [0.0, 0.3, 2.05]):
+        e = int((xl - x0) // h)
+        u = (xl - x0) / h - e
+        F = np.zeros(n)
+        F[2 * e:2 * e + 4] = [1 - 3 * u ** 2 + 2 * u ** 3, h * (u - 2 * u ** 2 + u ** 3),
+                              3 * u ** 2 - 2 * u ** 3, h * (u ** 3 - u ** 2)]
+        w = np.zeros(n)
+        w[free] = np.linalg.solve(K[np.ix_(free, free)], F[free])
+        assert_allclose(row, k * w[2 * nodes], atol=2e-4)
+        assert row.sum() == pytest.approx(1.0, abs=1e-6)
+    assert got[0][xs > 0].sum() > 0.5     # the softer approach takes less than half
