@@ -211,3 +211,18 @@ def test_diagnosis_recovers_the_mode_oma_sim_added(diagnosis):
     assert r.parameters["participation"] == pytest.approx(1.0, rel=0.2)
     assert r.error_after["validation"] <= 0.5 * r.error_before["validation"]
     assert "10.0" in r.evidence and "sin(3 pi x / L)" in r.evidence
+
+
+def test_a_shifted_mode_in_the_damping_evidence_is_not_a_missing_one(base):
+    """The damping step found the shifted torsion mode at 7.5 Hz, far (13 %) from the
+    modelled 8.6 Hz: the model's 8.6 Hz line is absent from the measurement, so 7.5 Hz is
+    that mode, not a new one."""
+    shifted = [m.replace(bridge=m.bridge.with_modes(
+        frequency_hz=np.where(np.isclose(m.bridge.frequency_hz, 8.6),
+                              0.87 * 8.6, m.bridge.frequency_hz))) for m in base]
+    c = _comparison(base[0], _measured(shifted, seed=4)[0])
+    ctx = {"model": base[0], "passage": "1",
+           "free_decay": {"1": [(5.9, 0.015), (0.87 * 8.6, 0.02)]}}
+    eff = MissingMode().configure(base[0], c, ctx)
+    assert not eff.found
+    assert "no spectral line" in eff.evidence(c, ctx)

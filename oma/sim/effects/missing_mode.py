@@ -19,7 +19,7 @@ import numpy as np
 
 from .base import Effect, Parameter, clip01, evidence_from, replace_model
 
-__all__ = ["MissingMode", "unexplained_peak", "best_shape"]
+__all__ = ["MissingMode", "unexplained_peak", "best_shape", "shifted_mode_near"]
 
 #: a measured line is "explained" when a modelled mode lies within this relative distance
 MODE_TOLERANCE = 0.06
@@ -91,44 +91,15 @@ def _phase_data(comparison, phase):
     return comparison.measured.data[:, sl], comparison.simulated.data[:, sl]
 
 
-def unexplained_peak(comparison, *, phase=None, tolerance=MODE_TOLERANCE,
-                     min_excess=MIN_EXCESS):
-    """The strongest spectral line of the measurement that no modelled mode explains.
+def _default_phase(comparison) -> str:
+    free = comparison.phases.get("free")
+    return "free" if free is not None and free[1] - free[0] >= 1.0 else "response"
 
-    Looked for in the free decay (where the bridge rings at its own frequencies) when it
-    lasts at least 1 s, else over the whole response.  The spectra are Hann-windowed and
-    zero-padded to 0.01 Hz or finer; a line counts when it is a local maximum of the measured
-    power, lies further than ``tolerance`` (relative) from every modelled mode, and its
-    measured power exceeds ``min_excess`` times the simulated power plus a background
-    (the larger of the measured power before the train arrives and the median measured
-    power within 15 %, at least 1 Hz, of the line: noise and broad-band response), and no modelled mode
-    within 30 % of it is absent from the measurement (such a line is more likely that
-    mode, shifted by a stiffness change, than a new one).  Among those the line with the largest measured power
-    times its excess (capped at 100) is taken; its frequency is refined by a parabola
-    through the log power.
 
-    Parameters
-    ----------
-    comparison : oma.compare.Comparison
-    phase : str, optional
-        'free', 'forced' or 'response' (default: 'free' when it lasts 1 s or more).
-    tolerance : float
-        Relative distance to a modelled mode within which a line is explained.
-    min_excess : float
-        Smallest ratio of measured power to simulated power plus noise.
-
-    Returns
-    -------
-    dict or None
-        'frequency_hz' (Hz), 'phase', 'share' (of the residual energy of the response
-        within +-5 % of the line), 'excess' (measured / (simulated + noise) power at the
-        line), 'shape' (real operating shape across the sensors at the line, largest
-        entry positive), 'power_share' (the line's share of the measured power of the
-        phase, within +-5 %).
-    """
-    if phase is None:
-        free = comparison.phases.get("free")
-        phase = "free" if free is not None and free[1] - free[0] >= 1.0 else "response"
+def _spectra(comparison, phase):
+    """``(f, E, pe, ps, pn)`` of a phase: frequencies (Hz), the measured spectra per
+    sensor, the measured and simulated power summed over the sensors and the background
+    (Hann window, zero-padded to 0.01 Hz or finer); None without data."""
     if phase not in comparison.phases:
         return None
     e, n = _phase_data(comparison, phase)
@@ -142,6 +113,81 @@ def unexplained_peak(comparison, *, phase=None, tolerance=MODE_TOLERANCE,
     pe = np.sum(np.abs(E) ** 2, axis=0)
     ps = np.sum(np.abs(np.fft.rfft(n * w, n=nfft, axis=-1)) ** 2, axis=0)
     pn = np.broadcast_to(_background(comparison, nfft, float(np.sum(w ** 2))), pe.shape)
+    return f, E, pe, ps, pn
+
+
+def _modes(comparison) -> np.ndarray:
+    m = np.asarray(getattr(comparison, "modes_hz", ()), float)
+    return m[np.isfinite(m) & (m > 0)]
+
+
+def shifted_mode_near(comparison, frequency_hz, *, phase=None,
+                      tolerance=MODE_TOLERANCE) -> float | None:
+    """The modelled mode within 30 % of ``frequency_hz`` that the simulation rings at but
+    the measurement does not (a mode shifted by a stiffness change), or None.
+
+    Parameters
+    ----------
+    comparison : oma.compare.Comparison
+    frequency_hz : float
+        A measured line, Hz.
+    phase : str, optional
+        Default: the free decay when it lasts 1 s or more, else the response.
+    tolerance : float
+        Relative distance to the mode within which its power is looked at.
+    """
+    sp = _spectra(comparison, phase or _default_phase(comparison))
+    if sp is None:
+        return None
+    f, _, pe, ps, _ = sp
+    for m in _modes(comparison):
+        if abs(m - frequency_hz) / m < NEIGHBOUR and _moved_away(f, pe, ps, m, tolerance):
+            return float(m)
+    return None
+
+
+def unexplained_peak(comparison, *, phase=None, tolerance=MODE_TOLERANCE,
+                     min_excess=MIN_EXCESS):
+    """The strongest spectral line of the measurement that no modelled mode explains.
+
+    Looked for in the free decay (where the bridge rings at its own frequencies) when it
+    lasts at least 1 s, else over the whole response.  The spectra are Hann-windowed and
+    zero-padded to 0.01 Hz or finer.  A line counts when it is a local maximum of the
+    measured power, lies further than ``tolerance`` (relative) from every modelled mode,
+    its measured power exceeds ``min_excess`` times the simulated power plus a
+    background (the larger of the measured power before the train arrives and the
+    median measured power within 15 %, at least 1 Hz, of the line: noise and broad-band
+    response), and no modelled mode within 30 % of it is absent from the measurement
+    (such a line is more likely that mode, shifted by a stiffness change, than a new
+    one: :func:`shifted_mode_near`).  Among those the line with the largest measured
+    power times its excess (capped at 100) is taken; its frequency is refined by a
+    parabola through the log power.
+
+    Parameters
+    ----------
+    comparison : oma.compare.Comparison
+    phase : str, optional
+        'free', 'forced' or 'response' (default: 'free' when it lasts 1 s or more).
+    tolerance : float
+        Relative distance to a modelled mode within which a line is explained.
+    min_excess : float
+        Smallest ratio of measured power to simulated power plus background.
+
+    Returns
+    -------
+    dict or None
+        'frequency_hz' (Hz), 'phase', 'share' (of the residual energy of the response
+        within +-5 % of the line), 'excess' (measured / (simulated + background) power
+        at the line), 'shape' (real operating shape across the sensors at the line,
+        largest entry positive), 'power_share' (the line's share of the measured power
+        of the phase, within +-5 %).
+    """
+    phase = phase or _default_phase(comparison)
+    sp = _spectra(comparison, phase)
+    if sp is None:
+        return None
+    f, E, pe, ps, pn = sp
+    fs = float(comparison.fs)
     lowpass = getattr(comparison, "lowpass", None)
     top = fs / 2 * 0.95 if lowpass is None else min(fs / 2 * 0.95, 0.9 * lowpass.cutoff)
     keep = (f > 0.5) & (f < top)
@@ -150,8 +196,7 @@ def unexplained_peak(comparison, *, phase=None, tolerance=MODE_TOLERANCE,
     from scipy.signal import find_peaks
 
     idx, _ = find_peaks(np.where(keep, pe, 0.0), prominence=1e-6 * pe[keep].max())
-    modes = np.asarray(getattr(comparison, "modes_hz", ()), float)
-    modes = modes[np.isfinite(modes) & (modes > 0)]
+    modes = _modes(comparison)
     moved = [m for m in modes if _moved_away(f, pe, ps, m, tolerance)]
     best, best_score, best_excess = None, 0.0, 0.0
     for i in idx:
@@ -170,10 +215,12 @@ def unexplained_peak(comparison, *, phase=None, tolerance=MODE_TOLERANCE,
     f0 = float(f[best] + df * _parabolic(np.log(np.maximum(pe, 1e-300)), best))
     band = (f >= 0.95 * f0) & (f <= 1.05 * f0)
     # the residual share over the whole response (the forced part holds a missing mode too)
-    er, nr = _phase_data(comparison, "response") if "response" in comparison.phases \
-        else (e, n)
+    if "response" in comparison.phases:
+        er, nr = _phase_data(comparison, "response")
+    else:
+        er, nr = _phase_data(comparison, phase)
     wr = _window(er.shape[1])
-    nfr = int(max(er.shape[1], nfft))
+    nfr = int(max(er.shape[1], f.size * 2 - 2))
     fr = np.fft.rfftfreq(nfr, 1 / fs)
     pr = np.sum(np.abs(np.fft.rfft((nr - er) * wr, n=nfr, axis=-1)) ** 2, axis=0)
     band_r = (fr >= 0.95 * f0) & (fr <= 1.05 * f0)
@@ -226,9 +273,8 @@ def best_shape(shape, x, y, span: float, *, max_term: int = MAX_SINE_TERM):
 
 
 def _evidence_line(model, context, tolerance=MODE_TOLERANCE):
-    """(frequency, damping) of a free-decay line the other steps measured that no mode of
-    ``model`` explains (the strongest-damped first is not implied: the first such row),
-    or None."""
+    """``(frequency_hz, damping_ratio)`` of the first free-decay line the other steps
+    measured (``context``'s evidence) that no mode of ``model`` explains, or None."""
     ev = evidence_from(context) if context is not None else {}
     fr = np.asarray(ev.get("free_decay_frequencies_hz", ()), float)
     zs = np.asarray(ev.get("free_decay_damping", np.full(fr.size, np.nan)), float)
@@ -285,6 +331,8 @@ class MissingMode(Effect):
         Start value of the damping fit (the free-decay damping when it was measured).
     searched : bool
         True once :meth:`configure` looked; with ``frequency_hz=None`` it found nothing.
+    shape_mac : float or None
+        MAC between the operating shape at the line and the chosen sine shape.
     """
 
     name = "missing_mode"
@@ -294,6 +342,7 @@ class MissingMode(Effect):
     torsion: bool = False
     damping_ratio: float = 0.015
     searched: bool = False
+    shape_mac: float | None = None
 
     @property
     def found(self) -> bool:
@@ -333,7 +382,7 @@ class MissingMode(Effect):
         L = model.bridge.span
         if peak is None:
             line = _evidence_line(model, context)
-            if line is None:
+            if line is None or shifted_mode_near(comparison, line[0]) is not None:
                 return replace(self, frequency_hz=None, searched=True)
             f0, z0 = line
             # the operating shape at the evidence frequency, from the free decay
@@ -343,10 +392,11 @@ class MissingMode(Effect):
             z0 = _evidence_damping(f0, context)
         x = comparison.measured.positions[:, 0]
         y = comparison.measured.positions[:, 1]
-        k, tors, _ = best_shape(shape, x, y, L) if shape is not None else (1, False, 0.0)
+        k, tors, mac = best_shape(shape, x, y, L) if shape is not None else (1, False, None)
         z = z0 if z0 is not None and np.isfinite(z0) and z0 > 0 else self.damping_ratio
         return replace(self, frequency_hz=float(f0), sine_term=int(k), torsion=bool(tors),
-                       damping_ratio=float(np.clip(z, 0.005, 0.07)), searched=True)
+                       damping_ratio=float(np.clip(z, 0.005, 0.07)), searched=True,
+                       shape_mac=None if mac is None else float(mac))
 
     def _mass_rule(self, bridge, transverse) -> float:
         """Modal mass (kg) of the unit-max shape by the bridge's mass rule (``m L / 2`` for
@@ -386,23 +436,37 @@ class MissingMode(Effect):
 
     def evidence(self, comparison, context=None, params=None) -> str:
         peak = unexplained_peak(comparison)
+        ctx = context if isinstance(context, dict) else {}
         if peak is None:
-            line = None
-            model = (context or {}).get("model") if isinstance(context, dict) else None
-            if model is not None:
-                line = _evidence_line(model, context)
+            model = ctx.get("model")
+            line = _evidence_line(model, context) if model is not None else None
+            if line is not None and shifted_mode_near(comparison, line[0]) is not None:
+                line = None
             if line is None:
                 return self._with_fit("no spectral line of the measurement is left "
                                       "unexplained by the modes", params)
-            return self._with_fit(f"the free decay measured by the damping step rings at "
-                                  f"{line[0]:.2f} Hz, far from every modelled mode: the "
-                                  "modal set lacks a mode", params)
-        where = "free decay" if peak["phase"] == "free" else "response"
-        return self._with_fit(f"the measured {where} has a spectral line at "
-                              f"{peak['frequency_hz']:.2f} Hz, {peak['excess']:.0f} x the "
-                              "simulated power and noise there and far from every modelled "
-                              f"mode; it holds {100 * peak['share']:.0f} % of the residual "
-                              "energy: the modal set lacks a mode", params)
+            f0 = line[0]
+            text = (f"the free decay rings at {f0:.2f} Hz (as the damping step measured it), "
+                    "far from every modelled mode: the modal set lacks a mode")
+        else:
+            f0 = peak["frequency_hz"]
+            where = "free decay" if peak["phase"] == "free" else "response"
+            text = (f"the measured {where} has a spectral line at {f0:.2f} Hz, "
+                    f"{peak['excess']:.0f} x the simulated power and the background there "
+                    "and far from every modelled mode; it holds "
+                    f"{100 * peak['share']:.0f} % of the residual energy: the modal set "
+                    "lacks a mode")
+        if self.found and self.frequency_hz is not None and self.shape_mac is not None:
+            kind = "torsion (antisymmetric across the width)" if self.torsion else "bending"
+            text += (f"; its operating shape across the sensors is the {kind} sine "
+                     f"sin({self.sine_term} pi x / L) (MAC {self.shape_mac:.2f})")
+        z_meas = _evidence_damping(f0, context)
+        if z_meas is not None:
+            text += f"; the damping step measured {100 * z_meas:.1f} % damping at this line"
+            if params is not None and self.found:
+                z_fit = self.as_dict(params)["damping_ratio"]
+                text += f" (the fit: {100 * z_fit:.1f} %)"
+        return self._with_fit(text, params)
 
     def describe(self, params, model=None) -> str:
         if not self.found:
