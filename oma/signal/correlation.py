@@ -184,25 +184,28 @@ def _lagged_sums_blocked(y: np.ndarray, rows: np.ndarray, max_lag: int) -> np.nd
     Block b holds samples [bB, (b+1)B).  The zero-padded block s_b (length 2B)
     against the 2B samples starting at bB, l_b, gives by circular correlation
     sum_{t in block b} y[t + k] y[t] exactly for 0 <= k <= B (no wrap-around).
+    B is the smallest fast FFT length >= max(max_lag + 1, 64); the blocks are
+    transformed in batches of about 2^17 samples (all channels), small enough
+    to stay in the processor's cache (twice as fast as batches of 2^22).
     """
     from scipy.fft import irfft, next_fast_len, rfft
 
     n_ch, n = y.shape
-    b = next_fast_len(max(max_lag + 1, 256), real=True)
+    b = next_fast_len(max(max_lag + 1, 64), real=True)
     n_blocks = -(-n // b)
     padded = np.zeros((n_ch, (n_blocks + 1) * b))
     padded[:, :n] = y
     out = np.zeros((b + 1, n_ch, rows.size), dtype=np.complex128)
-    per = max(1, int(2 ** 22 // (n_ch * 2 * b)))     # blocks per batch (bounded memory)
+    per = max(1, int(2 ** 17 // (n_ch * 2 * b)))     # blocks per batch
     for b0 in range(0, n_blocks, per):
-        idx = np.arange(b0, min(n_blocks, b0 + per))
-        starts = idx * b
-        longs = np.stack([padded[:, s:s + 2 * b] for s in starts])       # (nb, ch, 2B)
-        shorts = longs[:, rows, :b]                                        # (nb, r, B)
-        fl = rfft(longs, axis=2)                                           # (nb, ch, B+1)
-        fs_ = rfft(shorts, n=2 * b, axis=2)                                # (nb, r, B+1)
+        m = min(n_blocks, b0 + per) - b0
+        seg = padded[:, b0 * b:(b0 + m + 1) * b].reshape(n_ch, m + 1, b)
+        longs = np.concatenate([seg[:, :m], seg[:, 1:]], axis=2)          # (ch, m, 2B)
+        fl = rfft(longs, axis=2)                                           # (ch, m, B+1)
+        fs_ = rfft(seg[rows, :m], n=2 * b, axis=2)                         # (r, m, B+1)
         # sum over blocks of L_i(f) conj(S_j(f)), as a batched matrix product per line
-        out += np.matmul(np.transpose(fl, (2, 1, 0)), np.transpose(fs_.conj(), (2, 0, 1)))
+        out += np.matmul(np.ascontiguousarray(fl.transpose(2, 0, 1)),
+                         np.ascontiguousarray(fs_.transpose(2, 1, 0).conj()))
     cc = irfft(out, n=2 * b, axis=0)[:max_lag + 1]
     return np.ascontiguousarray(cc)
 
