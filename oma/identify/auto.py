@@ -412,6 +412,38 @@ def _quality_from_jackknife(modes, jk, replicates: str):
     return modes.with_(frequency_std=fstd, damping_std=zstd, quality=tuple(quality), meta=meta)
 
 
+def _scale_mixed_units(rec):
+    """A record whose channels have different units (an accelerometer, a strain gauge, a
+    load cell ...) with every channel divided by its standard deviation: the SVDs of
+    the methods then weigh the channels alike instead of by the size of their numbers.
+    The poles do not change (a diagonal output scaling leaves the system's
+    eigenvalues); the shapes are scaled back by :func:`_unscale_shapes`.  Returns
+    ``(record, scales or None, note)``."""
+    units = [str(u) for u in rec.units]
+    if len(set(units)) < 2:
+        return rec, None, ""
+    data = np.asarray(rec.data, dtype=float)
+    std = data.std(axis=1)
+    std = np.where(np.isfinite(std) & (std > 0), std, 1.0)
+    note = ("channels of different units (" + ", ".join(dict.fromkeys(units))
+            + ") each divided by its standard deviation for the identification; shapes in "
+            "the channels' own units")
+    warn_user(f"identify: {note}")
+    return (rec.with_data(data / std[:, None], step={"step": "identify: unit scaling",
+                                                     "scales": std.tolist()}),
+            std, note)
+
+
+def _unscale_shapes(modes, scales):
+    """Shapes of a unit-scaled record back in the channels' units (largest component +1;
+    MPC and MPD stay those of the unit-free shapes)."""
+    from ._common import normalise_shapes
+
+    if modes.n_modes == 0:
+        return modes
+    return modes.with_(shapes=normalise_shapes(modes.shapes * np.asarray(scales)[:, None]))
+
+
 def _clean(record, min_channels):
     from .settings import clean_record
 
@@ -453,6 +485,7 @@ def run_identification(record: Record, method: str = "ssi-cov", *, orders=range(
     if freq_range is not None:
         freq_range = check_range(freq_range, "freq_range", low=0.0)
         _check_band_energy(rec, freq_range)
+    rec, scales, scaling_note = _scale_mixed_units(rec)
     if method in ("fdd", "efdd"):
         fn = fdd if method == "fdd" else efdd
         modes = fn(rec, frequencies=frequencies, freq_range=freq_range, **method_options)
@@ -466,6 +499,9 @@ def run_identification(record: Record, method: str = "ssi-cov", *, orders=range(
                                              selection_options, progress, decimation, band,
                                              method_options, record.channels)
         extra["band"] = band
+    if scales is not None:
+        modes = _unscale_shapes(modes, scales)
+        extra["channel_scaling"] = scaling_note
     if modes.n_modes == 0:
         raise ValueError(f"{method}: no stable physical mode found in {record.duration:g} s of "
                          f"{rec.n_channels} channel(s); use a longer record, higher orders, "
