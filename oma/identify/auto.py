@@ -219,6 +219,7 @@ def _state_space(record, method, orders, freq_range, frequencies, n_block_rows, 
                      f"({rec.n_channels} channels)")
     rows_rule = "given"
     if n_block_rows is None:
+        # as settings.lowest_frequency_of_interest, from the band computed once
         if freq_range is not None and freq_range[0] > 0:
             f_low = float(freq_range[0])
         elif band["f_low_peak"] is not None:

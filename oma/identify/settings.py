@@ -21,7 +21,7 @@ from ..core import Record
 from ._common import default_block_rows
 
 __all__ = ["clean_record", "record_band", "block_rows_for", "find_spikes", "clipped_level",
-           "select_ref_channels"]
+           "select_ref_channels", "lowest_frequency_of_interest"]
 
 #: robust z-score (|x - median| / (1.4826 MAD)) above which a sample is a spike candidate
 SPIKE_Z = 15.0
@@ -203,6 +203,21 @@ def record_band(record: Record) -> dict:
     pk = pk[(f[pk] > lo_line) & (la[pk] >= la[f > lo_line].max() - 30.0)] if pk.size else pk
     return {"f_low_peak": float(f[pk[0]]) if pk.size else None, "f_high": f_high,
             "nperseg": nper}
+
+
+def lowest_frequency_of_interest(record: Record, freq_range=None) -> float | None:
+    """The lowest frequency the block rows must span, Hz: the band's lower edge when
+    ``freq_range`` is given (and above 0), else 0.8 x the record's lowest spectral peak
+    (:func:`record_band`), or None when the record has no clear peak.
+
+    :func:`oma.identify.identify` uses it; a streamed record gives the same block
+    rows when its first chunk (several minutes) is passed here and the result to
+    :func:`oma.identify._common.lags_needed` (``fs``, ``f_low``, ``n_samples``).
+    """
+    if freq_range is not None and float(freq_range[0]) > 0:
+        return float(freq_range[0])
+    peak = record_band(record)["f_low_peak"]
+    return None if peak is None else 0.8 * float(peak)
 
 
 #: above this many channels identify picks reference channels itself

@@ -43,3 +43,4 @@ def test_same_units_not_scaled(chain_case):
         warnings.simplefilter("error", UserWarning)
         ms = identify(rec, orders=range(2, 41, 2))
     assert "channel_scaling" not in ms.meta["settings"]
+
