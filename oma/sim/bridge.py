@@ -910,22 +910,29 @@ class BridgeModel:
                 cols = np.asarray(_prior_columns(stack, shapes, f_keep, n_fam), dtype=np.int64)
                 return cols, cols // K
 
-            if tension is None:
-                T0, G0, _ = girder_basis(0.0)
-                _, fam0 = families([G0] * n_fam)
-                tensions = tuple(fit_tension(spans, f_keep[fam0 == F])[0] for F in range(n_fam))
-            else:
+            fixed = None
+            if tension is not None:
                 t_in = np.atleast_1d(np.asarray(tension, float))
                 if t_in.size not in (1, n_fam) or not np.all(np.isfinite(t_in) & (t_in >= 0)):
                     raise ValueError(f"tension={tension!r} must be one value >= 0 (1/m^2) or one per "
                                      f"family of modes ({n_fam}: bending, torsion)")
-                tensions = tuple(float(v) for v in np.broadcast_to(t_in, (n_fam,)))
-            fam_basis = [girder_basis(r) for r in tensions]
+                fixed = tuple(float(v) for v in np.broadcast_to(t_in, (n_fam,)))
+            # families with the pure-bending basis, the tension of each, the families again
+            # with those bases (and once more when a mode changed family)
+            tensions, fam_prev = fixed or (0.0,) * n_fam, None
+            for attempt in range(3):
+                cache = {r: girder_basis(r) for r in set(tensions)}
+                fam_basis = [cache[r] for r in tensions]
+                prior, fam = families([b[1] for b in fam_basis])
+                if fixed is not None or attempt == 2 or (fam_prev is not None
+                                                         and np.array_equal(fam, fam_prev)):
+                    break
+                fam_prev = fam
+                tensions = tuple(fit_tension(spans, f_keep[fam == F])[0] for F in range(n_fam))
             n_sine = max(b[0].shape[1] for b in fam_basis)
             fam_T = [np.pad(b[0], ((0, 0), (0, n_sine - b[0].shape[1]))) for b in fam_basis]
             fam_G = [b[1] for b in fam_basis]
             fam_pen = [b[2] for b in fam_basis]
-            prior, fam = families(fam_G)
             G = np.hstack(fam_G)
         else:
             n_sine, prior, fam = K, None, np.zeros(n_modes, dtype=np.int64)
