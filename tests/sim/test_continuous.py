@@ -1,7 +1,10 @@
 """Girders continuous over intermediate supports: closed forms, an independent FE check,
 identified shapes along the whole girder, and the static response under a parked load."""
 
+import importlib.util
 import math
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -317,3 +320,65 @@ def test_torsion_of_a_two_line_girder_keeps_each_span_twisting_on_its_own():
     assert macs(b0)[tors].min() < 0.97
     with pytest.raises(ValueError, match="tension"):
         BridgeModel.from_modal_set(ms, 27.0, tension=(1.0, 2.0, 3.0), **kw)
+
+
+# ------------------------------------------------------- the independent FE two-span girder
+_HIDDEN = Path(__file__).resolve().parents[2] / "sample_records" / "hidden"
+
+
+def _load(name):
+    path = _HIDDEN / f"{name}.py"
+    if not path.exists():
+        pytest.skip(f"{path.name} of the sample campaigns is not in this checkout")
+    spec = importlib.util.spec_from_file_location(f"_oma_test_{name}", path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_the_fe_two_span_girder_modes_at_six_sensors_give_its_shapes_along_the_girder():
+    """The finite-element girder of the two-span campaign (12 + 15 m, two deck lines with
+    in-phase bending EI_s, anti-phase bending EI_a and St Venant torsion GJ): its modes
+    below 60 Hz read at the six sensors (x = 6, 9, 19.5 m on both lines) give back its
+    shapes along the whole girder; the torsion basis carries r = GJ / (b^2 EI_a)."""
+    fe = _load("fe_model")
+    mh = _load("make_hidden")
+    br = mh.bridge("two_span")
+    st = fe.build_structure(br)
+    f, phi, mm = fe.modes(st, fmax=60.0, n=40)
+    xs = np.array([6.0, 9.0, 19.5] * 2)
+    ys = np.array([-1.4] * 3 + [1.4] * 3)
+    S = np.array([st.deck_vector(x, y) for x, y in zip(xs, ys)]) @ phi
+    ms = ModalSet(f, np.full(f.size, 0.02), S.astype(complex), [f"s{i}" for i in range(6)],
+                  np.column_stack([xs, ys, 0 * xs]), ["z"] * 6)
+    kw = dict(mass_per_length=br.mass, spans=br.spans, continuous=True,
+              decks=(("A", -1.4), ("B", 1.4)))
+    xq = st.deck_x
+    ref = {}
+    for line, y in enumerate((-1.4, 1.4)):
+        dof = st.deck_dof[:, line, 0]
+        w = np.zeros((xq.size, f.size))
+        w[dof >= 0] = phi[dof[dof >= 0]]
+        ref[y] = w
+
+    def macs(b):
+        out = []
+        for y in (-1.4, 1.4):
+            P, Q = b.shape(xq, y), ref[y]
+            out.append(np.sum(P * Q, axis=0) ** 2 / (np.sum(P * P, axis=0) * np.sum(Q * Q, axis=0)))
+        return np.min(out, axis=0)
+
+    with pytest.warns(UserWarning, match="3 distinct sensor position"):
+        b = BridgeModel.from_modal_set(ms, br.length, **kw)
+    assert b.n_modes == f.size == 14
+    r_bend, r_tors = b.meta["tension"]
+    assert r_tors == pytest.approx(br.GJ / (br.half_width ** 2 * br.EI_a), rel=0.05)
+    assert r_bend < 0.01
+    assert np.all(macs(b) > 0.999), macs(b)
+    low = f < 30.0
+    assert_allclose(b.modal_mass[low], mm[low], rtol=0.07)
+    # the pure-bending basis for every mode spreads the torsion modes over both spans
+    with pytest.warns(UserWarning):
+        b0 = BridgeModel.from_modal_set(ms, br.length, tension=0.0, **kw)
+    assert macs(b0).min() < 0.96
