@@ -95,8 +95,7 @@ def continuous_beam_modes(spans, n_modes: int, *, tension: float = 0.0, n_ritz: 
     -------
     lam : ndarray, shape (n_modes,)
         ``omega_j^2 m / EI`` (1/m^4): ``f_j = sqrt(lam_j EI / m) / (2 pi)``.  One span
-        (or any span under a string's kink-free mode) has ``lam = k^4 + r k^2`` with
-        ``k = j pi / L``.
+        has ``lam = k^4 + r k^2`` with ``k = j pi / L``.
     coefficients : ndarray, shape (n_modes, n_terms)
         Sine coefficients over the whole girder, each shape normalised to
         ``max |phi| = 1`` with its largest value positive; the modal mass of a
