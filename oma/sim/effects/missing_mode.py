@@ -23,23 +23,28 @@ __all__ = ["MissingMode", "unexplained_peak", "best_shape", "shifted_mode_near"]
 
 #: a measured line is "explained" when a modelled mode lies within this relative distance
 MODE_TOLERANCE = 0.06
-#: the measured power at a line must exceed the simulated one plus the noise this many times
+#: the measured power at a line must exceed the simulated one plus the background this
+#: many times
 MIN_EXCESS = 4.0
 #: relative half-width of the frequency search around the measured line
 FREQUENCY_BAND = 0.02
 #: a line within this relative distance of a modelled mode that the measurement lacks is
 #: taken for that mode, shifted, not for a new one
 NEIGHBOUR = 0.3
+#: relative half-width of the window in which a modelled mode's own line is looked for
+SHIFT_WINDOW = 0.015
 #: relative half-width of the neighbourhood whose median power is the local floor
 LOCAL_BAND = 0.15
 #: sine terms along the span tried for the shape
 MAX_SINE_TERM = 6
 
 
-def _moved_away(f, pe, ps, mode_hz, tolerance) -> bool:
-    """True when the simulation rings at ``mode_hz`` but the measurement does not (its
-    power within ``tolerance`` of the mode is under a quarter of the simulated one)."""
-    near = np.abs(f - mode_hz) <= tolerance * mode_hz
+def _moved_away(f, pe, ps, mode_hz, width=None) -> bool:
+    """True when the simulation rings at ``mode_hz`` but the measurement does not: the
+    measured power within ``width`` Hz of the mode (default 1.5 % of it: the mode's own
+    line, not the flank of a shifted one) is under a quarter of the simulated one."""
+    half = SHIFT_WINDOW * mode_hz if width is None else max(width, SHIFT_WINDOW * mode_hz)
+    near = np.abs(f - mode_hz) <= half
     if not near.any():
         return False
     return bool(pe[near].max() < 0.25 * ps[near].max())
@@ -121,8 +126,13 @@ def _modes(comparison) -> np.ndarray:
     return m[np.isfinite(m) & (m > 0)]
 
 
-def shifted_mode_near(comparison, frequency_hz, *, phase=None,
-                      tolerance=MODE_TOLERANCE) -> float | None:
+def _line_width(comparison, phase) -> float:
+    """Half a resolution cell of the phase, Hz."""
+    t0, t1 = comparison.phases[phase]
+    return 0.5 / max(float(t1 - t0), 1e-9)
+
+
+def shifted_mode_near(comparison, frequency_hz, *, phase=None) -> float | None:
     """The modelled mode within 30 % of ``frequency_hz`` that the simulation rings at but
     the measurement does not (a mode shifted by a stiffness change), or None.
 
@@ -133,15 +143,15 @@ def shifted_mode_near(comparison, frequency_hz, *, phase=None,
         A measured line, Hz.
     phase : str, optional
         Default: the free decay when it lasts 1 s or more, else the response.
-    tolerance : float
-        Relative distance to the mode within which its power is looked at.
     """
-    sp = _spectra(comparison, phase or _default_phase(comparison))
+    phase = phase or _default_phase(comparison)
+    sp = _spectra(comparison, phase)
     if sp is None:
         return None
     f, _, pe, ps, _ = sp
+    width = _line_width(comparison, phase)
     for m in _modes(comparison):
-        if abs(m - frequency_hz) / m < NEIGHBOUR and _moved_away(f, pe, ps, m, tolerance):
+        if abs(m - frequency_hz) / m < NEIGHBOUR and _moved_away(f, pe, ps, m, width):
             return float(m)
     return None
 
@@ -197,7 +207,8 @@ def unexplained_peak(comparison, *, phase=None, tolerance=MODE_TOLERANCE,
 
     idx, _ = find_peaks(np.where(keep, pe, 0.0), prominence=1e-6 * pe[keep].max())
     modes = _modes(comparison)
-    moved = [m for m in modes if _moved_away(f, pe, ps, m, tolerance)]
+    width = _line_width(comparison, phase)
+    moved = [m for m in modes if _moved_away(f, pe, ps, m, width)]
     best, best_score, best_excess = None, 0.0, 0.0
     for i in idx:
         if modes.size and np.min(np.abs(modes - f[i]) / modes) < tolerance:
