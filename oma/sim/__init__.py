@@ -26,7 +26,7 @@
     SpeedProfile       constant speed or constant acceleration from the entry
 """
 
-from .bridge import BridgeModel, continuous_beam_modes, en1991_cutoff
+from .bridge import BridgeModel, continuous_beam_modes, en1991_cutoff, fit_tension
 from .model import AmplitudeDamping, Parked, PassageModel
 from .simulate import (SimulationResult, SweepResult, characteristic_spacing, resonance_speeds,
                        simulate, sweep, sweep_size, time_step)
@@ -38,7 +38,7 @@ from . import effects  # noqa: F401  (registers the effects with PassageModel.wi
 from .vehicles import (AxleDoubleOscillator, AxleSingleOscillator, MovingForce, MovingMass,
                        PitchPlaneCar, Train, train_from_dict, vehicle_from_dict)
 
-__all__ = ["BridgeModel", "en1991_cutoff", "continuous_beam_modes", "LoadSpread", "sweep_size", "PassageModel", "AmplitudeDamping", "Parked", "simulate",
+__all__ = ["BridgeModel", "en1991_cutoff", "continuous_beam_modes", "fit_tension", "LoadSpread", "sweep_size", "PassageModel", "AmplitudeDamping", "Parked", "simulate",
            "SimulationResult", "sweep", "SweepResult", "resonance_speeds", "characteristic_spacing",
            "time_step",
            "MovingForce", "MovingMass", "AxleSingleOscillator", "AxleDoubleOscillator",
