@@ -320,7 +320,7 @@ class ModalSet:
 #: meta keys that hold one value per mode (cut and reordered with the modes)
 PER_MODE_META = ("mpc", "quality_reasons", "order_range", "jackknife_found",
                  "frequency_std_jackknife", "damping_std_jackknife", "bell_lines",
-                 "damping_quality")
+                 "damping_quality", "nperseg_used", "peak_lines")
 
 
 def _per_mode_meta(meta, idx, n):

@@ -602,8 +602,11 @@ def efdd(record: Record | Spectrum, *, nperseg: int | None = None,
         cut by a neighbouring mode does not shift it; the damping always comes
         from the whole bell.
     min_bell_lines : int
-        Automatically picked peaks whose bell holds fewer lines are dropped
-        with a warning (too short a bell gives no usable decay).
+        Automatically picked peaks whose bell holds fewer lines are looked for
+        again at twice, four times ... the segment length when ``nperseg`` was
+        not given (while n_channels + 2 segments remain; a lightly damped mode
+        of a short record), else dropped with a warning (too short a bell
+        gives no usable decay).
     correlation_range : (float, float)
         Extrema of the normalised correlation function between these levels
         enter the log-decrement and zero-crossing fits (default 0.95 .. 0.3:
@@ -628,7 +631,7 @@ def efdd(record: Record | Spectrum, *, nperseg: int | None = None,
     -------
     ModalSet
         Method 'efdd'; ``meta['bell_lines']`` gives the number of lines in each
-        bell.
+        bell, ``meta['nperseg_used']`` the segment length of each mode.
     """
     mac_threshold = check_fraction(mac_threshold, "mac_threshold", closed_right=True)
     n_sv = check_positive_int(n_sv, "n_sv")
@@ -638,7 +641,8 @@ def efdd(record: Record | Spectrum, *, nperseg: int | None = None,
         raise ValueError(f"correlation_range={correlation_range!r} must be (upper, lower) with "
                          "1 >= upper > lower > 0")
     freq_range = None if freq_range is None else check_range(freq_range, "freq_range", low=0.0)
-    if nperseg is None and isinstance(record, Record):
+    auto_nperseg = nperseg is None and isinstance(record, Record)
+    if auto_nperseg:
         nperseg = default_nperseg(record.n_samples, record.n_channels, 12)
     res = fdd_svd(record, nperseg=nperseg, noverlap=noverlap, window=window)
     peaks = _peak_lines(res, frequencies, freq_range, prominence_db, n_modes, mac_threshold,
@@ -648,7 +652,7 @@ def efdd(record: Record | Spectrum, *, nperseg: int | None = None,
     nseg = int(res.meta.get("nperseg", 2 * (f.size - 1)))
     win = res.meta.get("window", "hann")
     n_sv = min(n_sv, res.singular_values.shape[1])
-    freqs, zetas, shapes, widths, kept_lines = [], [], [], [], []
+    freqs, zetas, shapes, widths, kept_lines, narrow = [], [], [], [], [], []
     for p, k0 in peaks:
         start = None
         if k0 == 1:
@@ -667,9 +671,7 @@ def efdd(record: Record | Spectrum, *, nperseg: int | None = None,
             sym[p + w + 1:] = 0.0
         count = int(np.count_nonzero(bell))
         if count < min_bell_lines and frequencies is None:
-            warnings.warn(f"EFDD: dropped the peak at {f[p]:.4g} Hz: its SDOF bell has only "
-                          f"{count} line(s) with MAC >= {mac_threshold:g} (a longer nperseg, "
-                          f"now {nseg}, or frequencies=[...] may recover it)", stacklevel=2)
+            narrow.append((float(f[p]), count))
             continue
         if count < 3:
             raise ValueError(f"the SDOF bell at {f[p]:.4g} Hz has only {count} line(s) with MAC >= "
@@ -695,9 +697,49 @@ def efdd(record: Record | Spectrum, *, nperseg: int | None = None,
         zetas.append(zeta)
         shapes.append(u0)
         widths.append(count)
+    used = [nseg] * len(freqs)
+    if narrow and auto_nperseg:
+        # the nperseg was chosen here: look for each too-narrow bell at longer segments
+        # (fewer averages, finer lines), as long as n_channels + 2 segments remain
+        opts = dict(window=window, freq_range=freq_range, prominence_db=prominence_db,
+                    mac_threshold=mac_threshold, n_sv=n_sv, correlation_range=correlation_range,
+                    bell_db=bell_db, symmetric_bell=symmetric_bell,
+                    min_bell_lines=min_bell_lines, n_refine=n_refine,
+                    weak_prominence_db=weak_prominence_db)
+        longer = 2 * nseg
+        while narrow and longer <= record.n_samples and \
+                1 + (record.n_samples - longer) // (longer // 2) >= record.n_channels + 2:
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    more = efdd(record, nperseg=longer, **opts)
+            except ValueError:
+                more = None
+            still = []
+            for fp, count in narrow:
+                j = (-1 if more is None or more.n_modes == 0
+                     else int(np.argmin(np.abs(more.frequency_hz - fp))))
+                if j < 0 or abs(more.frequency_hz[j] / fp - 1) > 0.02 or any(
+                        abs(v / more.frequency_hz[j] - 1) <= 0.02 for v in freqs):
+                    still.append((fp, count))
+                    continue
+                freqs.append(float(more.frequency_hz[j]))
+                zetas.append(float(more.damping_ratio[j]))
+                shapes.append(more.shapes[:, j])
+                widths.append(int(more.meta["bell_lines"][j]))
+                kept_lines.append(int(more.meta["peak_lines"][j]))
+                used.append(int(more.meta.get("nperseg_used", [longer] * more.n_modes)[j]))
+            narrow = still
+            longer *= 2
+    for fp, count in narrow:
+        warnings.warn(f"EFDD: dropped the peak at {fp:.4g} Hz: its SDOF bell has only "
+                      f"{count} line(s) with MAC >= {mac_threshold:g} (a longer nperseg, "
+                      f"now {nseg}, or frequencies=[...] may recover it)", stacklevel=2)
     if not freqs:
         raise ValueError("EFDD kept no peak (every SDOF bell too narrow or without a decay); "
                          "use a longer nperseg or fdd()")
-    return _modal_set(freqs, zetas, shapes, res, "efdd",
-                      {"peak_lines": kept_lines, "bell_lines": widths,
-                       "mac_threshold": mac_threshold}, record)
+    order = np.argsort(freqs, kind="stable")
+    pick = (lambda v: [v[i] for i in order])
+    return _modal_set(pick(freqs), pick(zetas), pick(shapes), res, "efdd",
+                      {"peak_lines": pick(kept_lines), "bell_lines": pick(widths),
+                       "nperseg_used": pick(used), "mac_threshold": mac_threshold}, record)

@@ -66,3 +66,31 @@ def test_close_mode_start_is_orthogonal_to_the_neighbour():
     assert abs(np.vdot(q[:, 0], x)) < 1e-12
     assert abs(np.linalg.norm(x) - 1) < 1e-12
     assert abs(abs(np.vdot(q[:, 1], x)) - 1) < 1e-12        # it is the other direction
+
+
+def test_narrow_bell_looked_for_at_longer_segments():
+    """A short record (2 min at 80 Hz) of lightly damped modes (zeta 0.3 %): at the default
+    1024-sample segments the 4 Hz bell has too few coherent lines; EFDD looks for it
+    again at 2048 samples (7 segments for 5 channels remain) and keeps it, without a
+    warning.  All five modes within 0.2 %."""
+    import sys
+    import warnings
+    from pathlib import Path
+
+    import numpy as np
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "reference"))
+    from identify_systems import chain5
+
+    from oma.core import Record
+    from oma.identify import efdd
+
+    y, truth = chain5(fs=80.0, seed=3, duration=120.0, zeta=0.003)
+    rec = Record(y, fs=80.0, channels=truth.channels)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UserWarning)
+        ms = efdd(rec)
+    assert ms.n_modes == 5
+    assert np.allclose(ms.frequency_hz, truth.frequency_hz, rtol=0.002)
+    assert ms.meta["nperseg_used"][0] == 2048 and ms.meta["nperseg"] == 1024
+    assert ms.select([0]).meta["nperseg_used"] == [2048]
