@@ -204,3 +204,97 @@ def poles_of_realisations(realise: Callable[[int], tuple[np.ndarray, np.ndarray]
 def make_poleset(lam, shapes, orders_out, ind, channels, method, meta) -> PoleSet:
     return PoleSet(lam, shapes.reshape(len(channels), lam.size), orders_out, channels, method,
                    ind, meta)
+
+
+def welch_psd(data: np.ndarray, fs: float, nperseg: int, *, detrend=False):
+    """One-sided Welch PSD of each row, Hann window, half-overlapping segments (numpy only).
+
+    The numbers of :func:`scipy.signal.welch` with ``nperseg``, ``axis=1`` and
+    its other defaults (periodic Hann window, ``noverlap = nperseg // 2``,
+    ``nfft = nperseg``, density scaling, mean over segments; ``detrend=False``
+    or ``'constant'``, the segment's mean removed), to rounding, without
+    importing :mod:`scipy.signal` (most of a second of start-up).
+
+    Parameters
+    ----------
+    data : ndarray, shape (n_channels, n_samples)
+    fs : float
+        Sampling rate, Hz.
+    nperseg : int
+        Samples per segment (at most n_samples).
+    detrend : False or 'constant'
+
+    Returns
+    -------
+    f : ndarray, shape (nperseg // 2 + 1,)
+        Frequencies, Hz.
+    p : ndarray, shape (n_channels, nperseg // 2 + 1)
+        PSD, (unit of data)^2 / Hz.
+    """
+    data = np.atleast_2d(np.asarray(data, dtype=float))
+    n = data.shape[1]
+    nperseg = int(nperseg)
+    if not 1 <= nperseg <= n:
+        raise ValueError(f"nperseg={nperseg} must be between 1 and the record's {n} samples")
+    if detrend not in (False, "constant"):
+        raise ValueError(f"detrend={detrend!r} must be False or 'constant'")
+    step = nperseg - nperseg // 2
+    n_seg = (n - nperseg) // step + 1
+    w = 0.5 - 0.5 * np.cos(2 * np.pi * np.arange(nperseg) / nperseg)   # periodic Hann
+    windows = np.lib.stride_tricks.sliding_window_view(data, nperseg, axis=1)
+    acc = np.zeros((data.shape[0], nperseg // 2 + 1))
+    per = max(1, (1 << 20) // max(data.shape[0] * nperseg, 1))      # segments per batch
+    for a in range(0, n_seg, per):
+        seg = windows[:, np.arange(a, min(n_seg, a + per)) * step]      # (ch, s, nperseg)
+        if detrend == "constant":
+            seg = seg - seg.mean(axis=2, keepdims=True)
+        spec = np.fft.rfft(seg * w, axis=2)
+        acc += np.sum(spec.real ** 2 + spec.imag ** 2, axis=1)
+    p = acc / (n_seg * fs * np.sum(w * w))
+    p[:, 1:nperseg // 2 + (nperseg % 2)] *= 2      # one-sided: all lines but DC and Nyquist
+    return np.fft.rfftfreq(nperseg, 1.0 / fs), p
+
+
+def peaks_by_prominence(x: np.ndarray, prominence: float) -> np.ndarray:
+    """Indices of the local maxima of ``x`` at least ``prominence`` above their higher base.
+
+    :func:`scipy.signal.find_peaks` ``(x, prominence=prominence)[0]`` without
+    importing :mod:`scipy.signal`: a local maximum is a sample (or the middle
+    of a flat run) above both neighbours; its bases are the lowest values
+    between it and the first higher sample (or the end) on each side.
+
+    Parameters
+    ----------
+    x : ndarray, shape (n,)
+    prominence : float
+        Least prominence, in the unit of ``x``.
+
+    Returns
+    -------
+    ndarray of int
+    """
+    x = np.asarray(x, dtype=float).ravel()
+    n = x.size
+    peaks = []
+    i = 1
+    while i < n - 1:
+        if x[i - 1] < x[i]:
+            ahead = i + 1
+            while ahead < n - 1 and x[ahead] == x[i]:
+                ahead += 1
+            if x[ahead] < x[i]:
+                peaks.append((i + ahead - 1) // 2)
+                i = ahead
+        i += 1
+    keep = []
+    for p in peaks:
+        v = x[p]
+        left = x[p - 1::-1]
+        hi = np.flatnonzero(left > v)
+        lmin = left[:hi[0]].min() if hi.size else left.min()
+        right = x[p + 1:]
+        hi = np.flatnonzero(right > v)
+        rmin = right[:hi[0]].min() if hi.size else right.min()
+        if v - max(lmin, rmin) >= prominence:
+            keep.append(p)
+    return np.asarray(keep, dtype=np.int64)
