@@ -5,7 +5,8 @@
 TOOL is ``oma``, ``pyOMA2``, ``KOMA`` or ``modalyzer``.  The record is loaded
 first (not timed), then the tool is imported and called (the *first* call,
 import included), then called again in the same process (the *warm* call,
-skipped when the first took longer than ``--warm-limit`` seconds).  Each event
+skipped when the first took longer than ``--warm-limit`` seconds), each with
+its wall and CPU time (user + sys of the process, all threads).  Each event
 is one JSON line on stdout, flushed at once, so that the parent can stop a
 run at its timeout and still keep what was measured.
 
@@ -144,19 +145,21 @@ def main(argv=None):
     emit(event="loaded", rss_mb=base, shape=list(data.shape))
     orders = range(2, a.max_order + 1, 2)
     fn = TOOLS[a.tool]
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     for m in IMPORTS[a.tool]:
         importlib.import_module(m)
     t_import = time.perf_counter() - t
     f, z = fn(data, orders, a.block_rows)
     first = time.perf_counter() - t
-    emit(event="first", wall=first, import_s=t_import, freqs=[float(v) for v in f],
-         zetas=[float(v) for v in z], peak_mb=rss_mb("VmHWM") - base)
+    emit(event="first", wall=first, cpu=time.process_time() - c, import_s=t_import,
+         freqs=[float(v) for v in f], zetas=[float(v) for v in z],
+         peak_mb=rss_mb("VmHWM") - base)
     if first <= a.warm_limit:
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         f, z = fn(data, orders, a.block_rows)
-        emit(event="warm", wall=time.perf_counter() - t, freqs=[float(v) for v in f],
-             zetas=[float(v) for v in z], peak_mb=rss_mb("VmHWM") - base)
+        emit(event="warm", wall=time.perf_counter() - t, cpu=time.process_time() - c,
+             freqs=[float(v) for v in f], zetas=[float(v) for v in z],
+             peak_mb=rss_mb("VmHWM") - base)
 
 
 if __name__ == "__main__":
