@@ -206,11 +206,14 @@ def test_diagnosis_recovers_the_mode_oma_sim_added(diagnosis):
     assert d.verdict == "missing_mode", d.summary()
     r = d["missing_mode"]
     assert r.significant and not r.at_bound
-    assert r.parameters["frequency_hz"] == pytest.approx(10.0, rel=0.01)
-    assert r.parameters["damping_ratio"] == pytest.approx(0.015, rel=0.3)
-    assert r.parameters["participation"] == pytest.approx(1.0, rel=0.2)
-    assert r.error_after["validation"] <= 0.5 * r.error_before["validation"]
-    assert "10.0" in r.evidence and "sin(3 pi x / L)" in r.evidence
+    # measured (oma.sim, noise 4 mm/s^2): 10.0001 Hz, 1.500 %, participation 1.00
+    assert r.parameters["frequency_hz"] == pytest.approx(10.0, rel=0.002)
+    assert r.parameters["damping_ratio"] == pytest.approx(0.015, rel=0.05)
+    assert r.parameters["participation"] == pytest.approx(1.0, rel=0.05)
+    # measured: validation nMAE 0.70 -> 0.014
+    assert r.error_after["validation"] <= 0.1 * r.error_before["validation"]
+    assert "line at 10.00 Hz" in r.evidence and "sin(3 pi x / L) (MAC 1.00)" in r.evidence
+    assert "bending mode at 10.00 Hz" in r.evidence and "damping 1.5 %" in r.evidence
 
 
 def test_a_shifted_mode_in_the_damping_evidence_is_not_a_missing_one(base):
