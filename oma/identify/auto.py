@@ -590,16 +590,27 @@ def _fdd_segments(rec, modes, fn, method_options, k: int = 4):
 
 def _fdd_quality(modes, method):
     """Quality classes of FDD / EFDD modes: the class speaks of the frequency and the
-    shape ('certain'; 'suspect' for a complex shape, MPC < 0.5; the record quarters may
-    lower it, see :func:`_fdd_segments`); the damping has its own class in
+    shape ('certain'; 'suspect' for a complex shape, MPC < 0.5, or a peak as wide as a
+    damping ratio of 20 % or more; the record quarters may lower it, see
+    :func:`_fdd_segments`); the damping has its own class in
     ``meta['damping_quality']`` (FDD: 'suspect', the half-power bandwidth; EFDD:
     'uncertain' until the quarters agree) and its caveat in ``meta['damping_note']``."""
     from ..modal.criteria import mpc, mpd
 
+    from .fdd import FDD_MAX_DAMPING
+
     meta = dict(modes.meta)
     mp = mpc(modes.shapes)
-    quality = tuple("suspect" if v < 0.5 else "certain" for v in mp)
-    reasons = [f"complex shape (MPC {v:.2f})" if v < 0.5 else "" for v in mp]
+    quality, reasons = [], []
+    for v, z in zip(mp, modes.damping_ratio):
+        why = [f"complex shape (MPC {v:.2f})"] if v < 0.5 else []
+        if z >= FDD_MAX_DAMPING:
+            # drift or a slow quasi-static response, or a mode the lines do not resolve
+            why.append(f"peak as wide as a damping ratio of {100 * z:.0f} % (>= "
+                       f"{100 * FDD_MAX_DAMPING:g} %): no resolved lightly damped mode")
+        quality.append("suspect" if why else "certain")
+        reasons.append("; ".join(why))
+    quality = tuple(quality)
     if method == "fdd":
         meta["damping_quality"] = ["suspect"] * modes.n_modes
         meta["damping_note"] = _FDD_NOTE

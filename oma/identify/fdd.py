@@ -43,7 +43,8 @@ from ._blas import single_blas_thread
 
 __all__ = ["fdd", "efdd", "fdd_svd", "FDDResult", "pick_peaks", "FDD_MAX_DAMPING"]
 
-#: automatic FDD peaks with a half-power damping ratio at or above this are dropped
+#: FDD peaks with a half-power damping ratio at or above this are no resolved lightly
+#: damped mode (identify classes them 'suspect'): the admissible limit of the stabilisation
 FDD_MAX_DAMPING = 0.2
 
 
@@ -357,9 +358,9 @@ def fdd(record: Record | Spectrum, *, nperseg: int | None = None, noverlap: int 
     ModalSet
         Frequencies refined by parabolic interpolation of log s1; damping by
         the half-power bandwidth of s1 (rough, biased by the window: use
-        :func:`efdd` for damping); automatic peaks with a half-power damping
-        of ``FDD_MAX_DAMPING`` (20 %) or more are dropped with a warning (unless
-        every peak is); shapes are the first singular vectors (for the
+        :func:`efdd` for damping; :func:`oma.identify.identify` classes a
+        peak of half-power damping ``FDD_MAX_DAMPING`` (20 %) or more 'suspect');
+        shapes are the first singular vectors (for the
         second of two close modes, the refined direction of its SDOF bell).
     """
     freq_range = None if freq_range is None else check_range(freq_range, "freq_range", low=0.0)
@@ -372,20 +373,6 @@ def fdd(record: Record | Spectrum, *, nperseg: int | None = None, noverlap: int 
     freqs = [_refine_peak(f, res.singular_values[:, k], p) for p, k in peaks]
     zetas = [_half_power_damping(f, res.singular_values[:, k], p) for p, k in peaks]
     zetas = [z if np.isfinite(z) else 0.0 for z in zetas]
-    if frequencies is None:
-        # an automatic peak as wide as a damping ratio of 20 % or more is no lightly damped
-        # mode (drift, a slow quasi-static response): the admissible limit of the
-        # state-space methods' stabilisation
-        wide = [j for j, z in enumerate(zetas) if z >= FDD_MAX_DAMPING]
-        if wide and len(wide) < len(peaks):
-            warn_user("FDD: dropped the peak(s) at " + ", ".join(
-                f"{freqs[j]:.4g} Hz (half-power damping {100 * zetas[j]:.0f} %)" for j in wide)
-                + f": wider than a damping ratio of {100 * FDD_MAX_DAMPING:g} %, not a lightly "
-                "damped mode (frequencies=[...] keeps them)")
-            keep = [j for j in range(len(peaks)) if j not in wide]
-            peaks = [peaks[j] for j in keep]
-            freqs = [freqs[j] for j in keep]
-            zetas = [zetas[j] for j in keep]
     shapes = []
     for p, k in peaks:
         near = [q for q, kq in peaks if kq == 0 and abs(f[q] - f[p]) <= 0.1 * f[p]]

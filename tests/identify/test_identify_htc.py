@@ -147,12 +147,13 @@ def test_merge_four_setups(htc_dir):
 
 def test_fdd_defaults_setup1(htc_dir):
     """FDD with its defaults on setup 1: the 0.14 Hz peak of half-power damping 29 % (a
-    slow quasi-static drift, no lightly damped mode) is dropped with a warning; the
-    peaks kept are consensus modes within 0.5 % (or the 9.27 / 11.75 Hz modes above
-    them), 'certain' in frequency, with the damping flagged 'suspect'.
+    slow quasi-static drift, no lightly damped mode) is 'suspect' with the reason; the
+    other peaks are consensus modes within 0.5 % (or the 9.27 / 11.75 Hz modes above
+    them), mostly 'certain' in frequency, with the damping flagged 'suspect'; no numpy
+    warning from the record quarters.
 
-    Measured: 1.447, 3.847, 4.242, 5.354, 6.411, 9.273, 11.748 Hz (FDD does not split
-    the 1.23 / 1.29 Hz pair, see test_published_modes_in_every_setup).
+    Measured: 0.136 (suspect), 1.447, 3.847, 4.242, 5.354, 6.411, 9.273, 11.748 Hz (FDD
+    does not split the 1.23 / 1.29 Hz pair, see test_published_modes_in_every_setup).
     """
     import warnings
 
@@ -161,11 +162,12 @@ def test_fdd_defaults_setup1(htc_dir):
         warnings.simplefilter("always")
         ms = identify(rec, method="fdd")
     text = " ".join(str(w.message) for w in caught)
-    assert "damping ratio of 20 %" in text and "0.136" in text, text
-    assert "Degrees of freedom" not in text
-    assert ms.frequency_hz.min() > 1.0
-    for f in ms.frequency_hz[ms.frequency_hz < 7]:
+    assert "Degrees of freedom" not in text, text
+    low = ms.frequency_hz < 1.0
+    assert low.sum() == 1 and ms.quality[int(np.flatnonzero(low)[0])] == "suspect"
+    assert "damping ratio of 29 %" in ms.meta["quality_reasons"][int(np.flatnonzero(low)[0])]
+    for f in ms.frequency_hz[~low & (ms.frequency_hz < 7)]:
         assert np.min(np.abs(np.array(CONSENSUS_SETUP1) / f - 1)) < 0.005, f
-    assert np.sum(ms.frequency_hz < 7) >= 5
+    assert np.sum(~low & (ms.frequency_hz < 7)) >= 5
     assert set(ms.meta["damping_quality"]) == {"suspect"}
     assert np.sum(np.array(ms.quality) == "certain") >= 4
