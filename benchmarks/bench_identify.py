@@ -584,6 +584,91 @@ def grid(python, folder, out_md, *, timeout=300.0, warm_limit=60.0, tools=GRID_T
     return rows
 
 
+def _fmt(v, spec="{:.2f}"):
+    return "" if v is None else spec.format(v)
+
+
+def grid_table(jsonl_paths, out_md=None, *, timeout=300.0, warm_limit=60.0):
+    """The grid table from the JSON lines of one or more ``--grid`` runs (later lines for
+    the same point and tool replace earlier ones), with oma's speed-up over the fastest
+    peer at each point; written to ``out_md`` when given, and returned."""
+    import json
+
+    recs = {}
+    for path in jsonl_paths:
+        for line in Path(path).read_text().splitlines():
+            if line.strip():
+                r = json.loads(line)
+                recs[(r["minutes"], r["channels"], r["max_order"], r["tool"])] = r
+    head = ("channels", "minutes", "max order", "tool", "first [s]", "first CPU [s]",
+            "warm [s]", "warm CPU [s]", "peak [MB]", "max |df|/f [%]", "max |dz|/z [%]",
+            "missed", "spurious", "load", "note")
+    out = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
+    points = sorted({k[:3] for k in recs})
+    summary = []
+    for mins, n_ch, order in points:
+        f_true, z_true, _, _ = system(n_ch)
+        best = {}
+        for tool in GRID_TOOLS:
+            r = recs.get((mins, n_ch, order, tool))
+            if r is None:
+                continue
+            ev = r["events"]
+            first, warm = ev.get("first"), ev.get("warm")
+            note = []
+            cells = [""] * 11
+            if ev.get("skipped"):
+                cells[0] = f"timeout >{timeout:.0f} s"
+                note.append("not run: timed out on a smaller record")
+            elif first is None:
+                cells[0] = f"timeout >{timeout:.0f} s" if ev.get("timeout") else "failed"
+                if ev.get("error"):
+                    note.append(ev["error"])
+            else:
+                res = warm or first
+                e_f, e_z, missed, spurious = score(res["freqs"], res["zetas"], f_true, z_true)
+                if warm is None:
+                    note.append(f"warm: timeout >{timeout:.0f} s" if ev.get("timeout")
+                                else "warm not run (first call > 30 s)")
+                note.append(f"import {first['import_s']:.2f} s")
+                peak = max(first["peak_mb"], res["peak_mb"])
+                cells = [_fmt(first["wall"]), _fmt(first.get("cpu")),
+                         _fmt(warm and warm["wall"]), _fmt(warm and warm.get("cpu")),
+                         f"{peak:.0f}", f"{100 * e_f:.3f}", f"{100 * e_z:.1f}", str(missed),
+                         spurious, "", ""]
+                best[tool] = (first["wall"], warm["wall"] if warm else None, missed,
+                              int(spurious))
+            cells[9] = f"{r['load']:.1f}"
+            cells[10] = "; ".join(note)
+            out.append("| " + " | ".join([str(n_ch), str(mins), str(order), tool] + cells)
+                       + " |")
+        if "oma" in best:
+            peers = {t: v for t, v in best.items() if t != "oma"}
+            o_first, o_warm = best["oma"][0], best["oma"][1]
+            if peers:
+                tf, vf = min(peers.items(), key=lambda kv: kv[1][0])
+                warm_peers = {t: v[1] for t, v in peers.items() if v[1] is not None}
+                sw = ""
+                if warm_peers and o_warm:
+                    tw, vw = min(warm_peers.items(), key=lambda kv: kv[1])
+                    sw = f"{vw / o_warm:.1f}x ({tw})"
+                summary.append(f"| {n_ch} | {mins} | {order} | {vf[0] / o_first:.1f}x ({tf}) | "
+                               f"{sw or 'n/a (no peer warm call)'} | "
+                               f"{len(peers)}/{len(GRID_TOOLS) - 1} |")
+            else:
+                summary.append(f"| {n_ch} | {mins} | {order} | every peer timed out "
+                               f"(>{timeout:.0f} s) | | 0/{len(GRID_TOOLS) - 1} |")
+    text = "\n".join(out) + "\n"
+    if summary:
+        text += ("\noma's speed-up over the fastest peer that finished (first call: fresh "
+                 "process, import included; warm: second call)\n\n"
+                 "| channels | minutes | max order | first call | warm call | peers finished |\n"
+                 "|---|---|---|---|---|---|\n" + "\n".join(summary) + "\n")
+    if out_md is not None:
+        Path(out_md).write_text(_grid_header(timeout, warm_limit, None) + text)
+    return text
+
+
 def _grid_header(timeout, warm_limit, f_true_all):
     f12 = np.round(system(12)[0], 1).tolist()
     return (f"# SSI-cov with automatic mode selection: oma and its peers\n\n"
@@ -631,7 +716,15 @@ def main(argv=None):
                    "(default a temporary folder)")
     p.add_argument("--out-md", default=str(ROOT / "benchmarks" / "results" /
                                            "identify_grid.md"))
+    p.add_argument("--table", nargs="+", default=None, metavar="RUN.jsonl",
+                   help="only rebuild the grid table from the JSON lines of --grid runs "
+                        "(later runs replace earlier rows of the same tool and point)")
     args = p.parse_args(argv)
+    if args.table:
+        Path(args.out_md).parent.mkdir(parents=True, exist_ok=True)
+        print(grid_table(args.table, args.out_md, timeout=args.timeout,
+                         warm_limit=args.warm_limit))
+        return
     if args.grid:
         Path(args.out_md).parent.mkdir(parents=True, exist_ok=True)
         print("machine:", machine())
