@@ -311,6 +311,28 @@ def _ritz_terms(L: float, n: int, r: float) -> int:
     return int(min(1500, max(100, 8 * n + 20, math.ceil(8 * math.sqrt(r) * L / math.pi))))
 
 
+def _aliased_modes(coeffs, trans, span_index, spans, width, limit: float = 0.9) -> dict:
+    """Modes whose interpolated deck shape repeats that of a lower mode on the same span
+    (MAC above ``limit`` on a grid over the deck): {index: index of the lower mode}.
+
+    Two modes of one structure are orthogonal through its mass; when the sensors cannot
+    tell a higher mode's shape from a lower one's (too few positions along the span), the
+    interpolation gives the same shape twice and the higher one is not resolved."""
+    out = {}
+    grids = [_grid_values(coeffs[j], trans[j], spans[span_index[j]], width).ravel()
+             for j in range(coeffs.shape[0])]
+    for j in range(1, len(grids)):
+        for i in range(j):
+            if i in out or span_index[i] != span_index[j]:
+                continue
+            a, b = grids[i], grids[j]
+            den = float(a @ a) * float(b @ b)
+            if den > 0 and float(a @ b) ** 2 / den > limit:
+                out[j] = i
+                break
+    return out
+
+
 def _as_modes(value, n: int, name: str) -> np.ndarray:
     arr = np.asarray(value, dtype=float)
     if arr.ndim == 0:
@@ -1001,6 +1023,20 @@ class BridgeModel:
             coeffs[jj] = sgn * a_j / mx
             trans[jj] = b_j
             scale_old[jj] = mx
+        if not continuous and n_modes > 1:
+            alias = _aliased_modes(coeffs, trans, mode_span, fit_spans, width)
+            for jj, lower in alias.items():
+                warnings.warn(f"mode {int(keep[jj]) + 1} ({ms.frequency_hz[keep[jj]]:.3f} Hz): at the "
+                              f"sensors its shape is that of mode {int(keep[lower]) + 1} "
+                              f"({ms.frequency_hz[keep[lower]]:.3f} Hz), which two modes cannot "
+                              "share: the sensors do not resolve it along the span (aliasing); it "
+                              "is left out of the model (add sensors along the span to keep it)",
+                              UserWarning, stacklevel=2)
+            if alias:
+                ok = np.array([j not in alias for j in range(n_modes)])
+                keep, coeffs, trans = keep[ok], coeffs[ok], trans[ok]
+                mode_span, scale_old = mode_span[ok], scale_old[ok]
+                n_modes = keep.size
         f = ms.frequency_hz[keep]
         zeta = ms.damping_ratio[keep]
         if modal_mass is not None:

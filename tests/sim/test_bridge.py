@@ -173,3 +173,29 @@ def test_chain_of_simply_supported_spans():
     assert b.span_index.tolist() == [0, 1]
     assert_allclose(b.modal_mass, [2303 * 12.5, 2303 * 7.5], rtol=1e-6)
     assert_allclose(b.shape(np.array([12.5, 32.5])), [[1.0, 0.0], [0.0, 1.0]], atol=1e-6)
+
+
+def test_a_mode_the_sensors_alias_onto_a_lower_one_is_left_out():
+    """Sensors at the quarter points see sin(5 pi x/L) as -sin(3 pi x/L): the fifth torsion
+    mode would get the third one's shape twice over (two modes cannot share a shape), so it
+    is left out with a warning naming both; resolvable modes all stay."""
+    L = 15.0
+    xs = np.array([3.75, 7.5, 11.25])
+    pos = np.array([(x, y, 0.0) for y in (-1.4, 1.4) for x in xs])
+    chans = [f"{d}{i}" for d in "AB" for i in range(3)]
+    tors = lambda k: np.sin(k * np.pi * pos[:, 0] / L) * pos[:, 1] / 1.4
+    bend = lambda k: np.sin(k * np.pi * pos[:, 0] / L)
+    shapes = np.array([bend(1), tors(1), tors(2), bend(2), tors(3), tors(5)]).T
+    f = [6.0, 8.6, 17.5, 23.8, 27.2, 49.8]
+    ms = ModalSet(f, [0.015] * 6, shapes.astype(complex), chans, pos, ["z"] * 6)
+    with warnings.catch_warnings(record=True) as got:
+        warnings.simplefilter("always")
+        b = BridgeModel.from_modal_set(ms, L, mass_per_length=12000.0,
+                                       decks=(("A", -1.4), ("B", 1.4)))
+    msgs = [str(w.message) for w in got if "aliasing" in str(w.message)]
+    assert len(msgs) == 1 and "mode 6 (49.800 Hz)" in msgs[0] and "mode 5 (27.200 Hz)" in msgs[0]
+    assert_allclose(b.frequency_hz, f[:5])
+    # the kept torsion 3 shape is still (mostly) the third sine
+    x = np.linspace(0.5, L - 0.5, 29)
+    v, t = b.shape(x, 1.4)[:, 4], np.sin(3 * np.pi * x / L)
+    assert (v @ t) ** 2 / ((v @ v) * (t @ t)) > 0.95
