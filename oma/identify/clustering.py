@@ -13,7 +13,10 @@
    ``min_poles_uncertain`` (default half of ``min_poles``, at least 5), in at
    least 60 % of the orders between its lowest and highest, and with a shape of
    MPC 0.5 or more, is reported as ``'uncertain'`` (only some orders find it)
-   instead of being dropped silently; other clusters are dropped.
+   instead of being dropped silently; other clusters are dropped.  A cluster of
+   poles stable in frequency and shape whose damping jumps from order to order (a
+   lightly damped mode of a short record), with ``min_poles`` poles or more, is an
+   'uncertain' mode too.
 4. Per mode: median frequency and damping, their robust standard deviations
    over the poles (1.4826 x MAD: the spread over model orders), the number of
    poles, the range of orders that found it, and the shape of the cluster's
@@ -177,6 +180,7 @@ def select_modes(poles: PoleSet, *, frequencies=None, freq_tol: float = 0.01,
                 continue        # sporadic: noise poles that happen to line up
             chosen.append((c, f"found by {c.size} model orders ({lo}..{hi}), fewer than "
                               f"{min_poles}"))
+        chosen += _frequency_stable(poles, chosen, all_orders, freq_tol, min_mac, min_poles)
     else:
         chosen = _manual(np.atleast_1d(np.asarray(frequencies, dtype=float)), clusters, poles,
                          search_tol, min_poles, freq_tol, min_mac)
@@ -210,6 +214,78 @@ def select_modes(poles: PoleSet, *, frequencies=None, freq_tol: float = 0.01,
                     positions, directions, np.array(fstd), np.array(zstd), np.array(npol),
                     method=poles.method, meta=meta, mpc=np.array(mp), mpd=np.array(md),
                     quality=qual)
+
+
+#: a frequency-stable cluster within this relative distance of a chosen mode, with its
+#: shape, is a double of that mode
+_DOUBLE_DF = 0.05
+
+
+def _cross_mac(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """MAC between every column of a and every column of b."""
+    na = np.sum(np.abs(a) ** 2, axis=0)
+    nb = np.sum(np.abs(b) ** 2, axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.abs(a.conj().T @ b) ** 2 / np.outer(na, nb)
+
+
+def _frequency_stable(poles, chosen, all_orders, freq_tol, min_mac, min_poles):
+    """Clusters of poles stable in frequency and shape but not in damping, as
+    'uncertain' modes.
+
+    A lightly damped mode in a short record (an impact test, a few dozen cycles) keeps
+    its frequency and shape from order to order while its damping, poorly determined,
+    jumps by more than the 5 % of the stabilisation: its poles are 'stable in
+    frequency' only, and the clusters of stable poles miss it.  Such a cluster counts
+    when it has at least ``min_poles`` poles (as a 'certain' mode), spans half of the
+    order range or more and is present in 60 % of the orders of its span, its poles match their predecessors with the
+    stabilisation's MAC (median), and it shares no pole and no frequency (within
+    ``freq_tol``) with a mode already chosen, nor is it one's double (within 5 % with a
+    median MAC of ``min_mac`` or more to its poles).
+    """
+    from .stabilization import STABLE_FREQUENCY
+
+    labels = cluster_poles(poles, freq_tol=freq_tol, min_mac=min_mac,
+                           min_class=STABLE_FREQUENCY)
+    f = poles.frequency_hz
+    used = np.zeros(len(poles), dtype=bool)
+    meds = []
+    for c, _ in chosen:
+        used[c] = True
+        meds.append(float(np.median(f[c])))
+    chosen = list(chosen)
+    mac_tol = float(poles.meta.get("stabilization", {}).get("mac_tol", 0.98))
+    mac_prev = poles.indicators.get("mac_prev")
+    out = []
+    for lab in np.unique(labels[labels >= 0]):
+        idx = np.flatnonzero(labels == lab)
+        if used[idx].any():
+            continue
+        c = _one_per_order(idx, poles, np.median(f[idx]))
+        if c.size < min_poles:
+            continue
+        med = float(np.median(f[c]))
+        if any(abs(med - m) / max(med, m) <= freq_tol for m in meds):
+            continue
+        # a spurious double of a chosen mode nearby (the same shape a few % away)
+        if any(abs(med - m) / max(med, m) <= _DOUBLE_DF and np.median(
+                _cross_mac(poles.shapes[:, c], poles.shapes[:, cc])) >= min_mac
+               for (cc, _), m in zip(chosen, meds)):
+            continue
+        lo, hi = poles.orders[c].min(), poles.orders[c].max()
+        if hi - lo < 0.5 * (all_orders[-1] - all_orders[0]):
+            continue        # a wide range of orders, not a noise mode of the highest ones
+        span = int(np.sum((all_orders >= lo) & (all_orders <= hi)))
+        if c.size < 0.6 * span:
+            continue
+        if mac_prev is not None and not np.nanmedian(mac_prev[c]) >= mac_tol:
+            continue
+        why = (f"found by {c.size} model orders ({lo}..{hi}) stable in frequency and shape, "
+               "its damping not stable from order to order")
+        out.append((c, why))
+        chosen.append((c, why))
+        meds.append(med)
+    return out
 
 
 def _one_per_order(idx, poles, med):
