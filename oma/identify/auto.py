@@ -48,7 +48,8 @@ def identify_poles(record, method: str = "ssi-cov", *, orders=range(2, 121, 2),
 def identify(record: Record, method: str = "ssi-cov", *, orders=range(2, 121, 2),
              freq_range=None, frequencies=None, n_block_rows: int | None = None,
              ref_channels=None, stabilization_options=None, selection_options=None,
-             progress=None, decimation="auto", **method_options) -> ModalSet:
+             progress=None, decimation="auto", half_rate: bool = True,
+             **method_options) -> ModalSet:
     """Identify the physical modes of a record in one call.
 
     For 'ssi-cov' (default), 'ssi-data', 'era' and 'okid-era': poles over
@@ -75,7 +76,8 @@ def identify(record: Record, method: str = "ssi-cov", *, orders=range(2, 121, 2)
     'uncertain', with the reason, rather than left out
     (``meta['settings']['zoom']``).  The modes then do not hang on the order
     range: Heritage Court Tower setup 4 gives its 1.29 Hz mode at orders 2:60
-    (from this pass), 2:120 and 2:200.
+    (from this pass), 2:120 and 2:200.  It costs about a third more time;
+    ``half_rate=False`` skips it.
 
     Uncertainty: ``frequency_std`` and ``damping_std`` combine a
     delete-one-segment jackknife over 8 segments of the record
@@ -113,6 +115,9 @@ def identify(record: Record, method: str = "ssi-cov", *, orders=range(2, 121, 2)
         Passed to :func:`stabilization` / :func:`select_modes`.
     progress : callable(done, total), optional
         Progress over model orders.
+    half_rate : bool
+        Run the half-rate pass described above (default True; state-space
+        methods without ``freq_range``, ``frequencies`` or ``n_block_rows``).
     decimation : 'auto' or int
         State-space methods only: decimate the record by this factor first
         (anti-alias filter, zero phase; :func:`oma.signal.decimate`).  'auto'
@@ -146,7 +151,8 @@ def identify(record: Record, method: str = "ssi-cov", *, orders=range(2, 121, 2)
                               ref_channels=ref_channels,
                               stabilization_options=stabilization_options,
                               selection_options=selection_options, progress=progress,
-                              decimation=decimation, **method_options)[0]
+                              decimation=decimation, half_rate=half_rate,
+                              **method_options)[0]
 
 
 def _band_block_rows(record, method, orders, freq_range, ref_channels):
@@ -180,7 +186,7 @@ def decimation_factor(fs: float, freq_range, decimation="auto") -> int:
 
 def _state_space(record, method, orders, freq_range, frequencies, n_block_rows, ref_channels,
                  stabilization_options, selection_options, progress, decimation, band,
-                 method_options, record_channels=()):
+                 method_options, record_channels=(), half_rate=True):
     """The state-space path of :func:`run_identification` on a cleaned record."""
     from .settings import AUTO_REFS_ABOVE, block_rows_for, select_ref_channels
 
@@ -247,8 +253,8 @@ def _state_space(record, method, orders, freq_range, frequencies, n_block_rows, 
         modes = _with_uncertainty(rec, modes, n_block_rows, ref_channels,
                                   poles.meta.get("orders_used", orders_arr.tolist()))
     zoom = None
-    if (isinstance(decimation, str) and freq_range is None and frequencies is None
-            and rows_rule != "given"):
+    if (half_rate and isinstance(decimation, str) and freq_range is None
+            and frequencies is None and rows_rule != "given"):
         modes, zoom = _zoom_pass(rec, method, orders_arr, modes, f_low, ref_channels, opts,
                                  stabilization_options, selection_options)
     extra = {"decimation": int(q), "decimation_rule": q_rule, "fs_used": rec.fs,
@@ -463,7 +469,7 @@ def _clean(record, min_channels):
 def run_identification(record: Record, method: str = "ssi-cov", *, orders=range(2, 121, 2),
                        freq_range=None, frequencies=None, n_block_rows=None, ref_channels=None,
                        stabilization_options=None, selection_options=None, progress=None,
-                       decimation="auto", **method_options):
+                       decimation="auto", half_rate: bool = True, **method_options):
     """:func:`identify`, returning ``(modes, stabilised PoleSet or None)`` (for the CLI figure)."""
     from .settings import record_band
 
@@ -498,7 +504,8 @@ def run_identification(record: Record, method: str = "ssi-cov", *, orders=range(
         modes, stab, q, extra = _state_space(rec, method, orders, freq_range, frequencies,
                                              n_block_rows, ref_channels, stabilization_options,
                                              selection_options, progress, decimation, band,
-                                             method_options, record.channels)
+                                             method_options, record.channels,
+                                             half_rate=bool(half_rate))
         extra["band"] = band
     if scales is not None:
         modes = _unscale_shapes(modes, scales)

@@ -95,6 +95,10 @@ def test_setup4_faint_mode_at_low_orders_is_uncertain(htc_dir):
         ms = _modes(htc_dir, 4, top=top)
         j, fm = _nearest(ms, 1.2866)
         assert "decimated" not in ms.meta["quality_reasons"][j], (top, ms.quality[j])
+    # without the pass the orders 2:60 at 40 Hz miss it
+    off = identify(load_htc(htc_dir, 4), orders=range(2, 61, 2), half_rate=False)
+    assert off.meta["settings"]["zoom"] is None
+    assert np.min(np.abs(off.frequency_hz / 1.2866 - 1)) > 0.02, off.frequency_hz
 
 
 @pytest.mark.parametrize("method", ["ssi-cov", "ssi-data", "era"])
