@@ -56,7 +56,8 @@ def identify(record: Record, method: str = "ssi-cov", *, orders=range(2, 121, 2)
     ``orders``, :func:`stabilization` (df 1 %, dzeta 5 %, MAC 0.98, damping
     between 0.05 % and 20 %), then :func:`select_modes` (clusters of stable
     poles present at a quarter of the orders or more: quality 'certain';
-    present at fewer, but consistently: 'uncertain').  For 'fdd' and 'efdd':
+    present at fewer, but consistently, or stable in frequency and shape over
+    half the orders while the damping jumps: 'uncertain').  For 'fdd' and 'efdd':
     peak picking on the first singular value.
 
     The settings come from the record, so that the result does not hang on
