@@ -40,14 +40,18 @@ def check_record(record, name="record", *, min_channels=1) -> None:
         raise ValueError(f"{name} has {record.n_channels} channel(s); this method needs at "
                          f"least {min_channels} (use a record with more channels)")
     data = record.data
-    bad = ~np.isfinite(data)
-    if bad.any():
-        ch, s = (int(v) for v in np.argwhere(bad)[0])
-        raise ValueError(f"{name} has {int(bad.sum())} NaN/inf sample(s), the first in channel "
-                         f"{record.channels[ch]!r} at sample {s} (t = {s / record.fs:.3f} s); "
-                         "cut them out with record.select(time=...) or interpolate them first")
-    std = data.std(axis=1)
-    dead = std == 0
+    # one sum tells a finite record (NaN and inf propagate; the element-wise test only when
+    # the sum is not finite, which an overflow of huge finite values can also cause)
+    if not np.isfinite(np.sum(data)):
+        bad = ~np.isfinite(data)
+        if bad.any():
+            ch, s = (int(v) for v in np.argwhere(bad)[0])
+            raise ValueError(f"{name} has {int(bad.sum())} NaN/inf sample(s), the first in "
+                             f"channel {record.channels[ch]!r} at sample {s} (t = "
+                             f"{s / record.fs:.3f} s); cut them out with record.select(time=...)"
+                             " or interpolate them first")
+    # a channel is constant when its largest and smallest samples are equal (std == 0)
+    dead = data.max(axis=1) == data.min(axis=1) if data.shape[1] else np.ones(len(data), bool)
     if dead.all():
         raise ValueError(f"{name} is constant on every channel: there is no vibration to "
                          "identify")

@@ -289,7 +289,6 @@ def _prepare_corr(record, max_lag, ref_channels):
                              f"block rows needs {max_lag}; compute it with max_lag={max_lag} or "
                              "use fewer block rows (n_block_rows)")
         return corr
-    check_record(record)
     return correlation(record, max_lag=max_lag, ref_channels=ref_channels)
 
 
