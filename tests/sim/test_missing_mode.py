@@ -8,7 +8,8 @@ from oma.compare import compare, diagnose
 from oma.compare.passages import t_exit
 from oma.sim import BridgeModel, PassageModel, simulate
 from oma.sim.effects import get_effect
-from oma.sim.effects.missing_mode import MissingMode, best_shape, unexplained_peak
+from oma.sim.effects.missing_mode import (MissingMode, best_shape, shifted_mode_near,
+                                         unexplained_peak)
 from oma.sim.vehicles import MovingForce, Train
 
 L = 15.0
@@ -229,3 +230,41 @@ def test_a_shifted_mode_in_the_damping_evidence_is_not_a_missing_one(base):
     eff = MissingMode().configure(base[0], c, ctx)
     assert not eff.found
     assert "no spectral line" in eff.evidence(c, ctx)
+
+
+def test_the_damping_the_free_decay_gave_starts_the_fit_and_is_quoted(base, third_bending):
+    c = _comparison(base[0], third_bending[0])
+    ctx = {"model": base[0], "passage": "1",
+           "free_decay": {"1": [(5.9, 0.015), (9.93, 0.018)]}}
+    eff = MissingMode().configure(base[0], c, ctx)
+    assert eff.frequency_hz == pytest.approx(10.0, rel=0.005)    # the line, not the 9.93
+    assert {p.name: p.start for p in eff.parameters}["damping_ratio"] == pytest.approx(0.018)
+    words = eff.evidence(c, ctx, {"frequency_hz": 10.0, "participation": 1.0,
+                                  "damping_ratio": 0.03})
+    assert "the damping step measured 1.8 % damping at this line (the fit: 3.0 %)" in words
+
+
+def test_shifted_mode_near_names_the_mode_the_measurement_lacks(base):
+    shifted = [m.replace(bridge=m.bridge.with_modes(
+        frequency_hz=np.where(np.isclose(m.bridge.frequency_hz, 8.6),
+                              0.87 * 8.6, m.bridge.frequency_hz))) for m in base]
+    c = _comparison(base[0], _measured(shifted, seed=4)[0])
+    assert shifted_mode_near(c, 0.87 * 8.6) == pytest.approx(8.6)
+    assert shifted_mode_near(c, 14.0) is None               # 63 % away: not its neighbour
+    c0 = _comparison(base[0], _measured(base, seed=2)[0])
+    assert shifted_mode_near(c0, 0.87 * 8.6) is None        # 8.6 Hz rings as modelled
+
+
+def test_a_short_free_decay_is_read_over_the_whole_response(base, third_bending):
+    """A record that ends 0.5 s after the train: the line is looked for in the response."""
+    m = base[1]
+    rec = third_bending[1]
+    n = int((t_exit(m) + 0.5) * FS)
+    short = rec.with_data(rec.data[:, :n])
+    sim = simulate(m, fs=FS, duration=n / FS, sensors=SENSORS).record
+    c = compare(sim, short, t_entry=m.t_entry, t_exit=t_exit(m), modes=m.bridge.frequency_hz,
+                speed=m.entry_speed, train=m.train)
+    peak = unexplained_peak(c)
+    assert peak is not None and peak["phase"] == "response"
+    # the forced response alone puts the line at 10.95 Hz; its short free decay at 10.0
+    assert peak["frequency_hz"] == pytest.approx(10.0, rel=0.005)

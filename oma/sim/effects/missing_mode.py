@@ -26,8 +26,12 @@ MODE_TOLERANCE = 0.06
 #: the measured power at a line must exceed the simulated one plus the background this
 #: many times
 MIN_EXCESS = 4.0
-#: relative half-width of the frequency search around the measured line
+#: relative half-width of the frequency search around a line read from the free decay
 FREQUENCY_BAND = 0.02
+#: ... around a free-decay frequency the damping step measured
+EVIDENCE_BAND = 0.04
+#: ... around a line read from the whole response (the forcing spectrum shifts it)
+RESPONSE_BAND = 0.08
 #: a line within this relative distance of a modelled mode that the measurement lacks is
 #: taken for that mode, shifted, not for a new one
 NEIGHBOUR = 0.3
@@ -50,12 +54,13 @@ def _moved_away(f, pe, ps, mode_hz, width=None) -> bool:
     return bool(pe[near].max() < 0.25 * ps[near].max())
 
 
-def _local_floor(f, pe, f0, rel=LOCAL_BAND) -> float:
-    """The median measured power within ``rel`` (at least 1 Hz) of ``f0``: the level of
-    the noise and of the broad-band response a line has to stand above."""
-    half = max(rel * f0, 1.0)
+def _local_floor(f, power, f0, rel=LOCAL_BAND, min_half=1.0) -> float:
+    """The median of ``power`` within ``rel`` of ``f0`` (at least ``min_half`` Hz).  Of
+    the residual power, it is the level of the noise and of the misfit a line has to
+    stand above; the modelled modes that the simulation matches do not raise it."""
+    half = max(rel * f0, min_half)
     near = np.abs(f - f0) <= half
-    return float(np.median(pe[near])) if near.any() else 0.0
+    return float(np.median(power[near])) if near.any() else 0.0
 
 
 def _window(n: int) -> np.ndarray:
@@ -102,9 +107,10 @@ def _default_phase(comparison) -> str:
 
 
 def _spectra(comparison, phase):
-    """``(f, E, pe, ps, pn)`` of a phase: frequencies (Hz), the measured spectra per
-    sensor, the measured and simulated power summed over the sensors and the background
-    (Hann window, zero-padded to 0.01 Hz or finer); None without data."""
+    """``(f, E, pe, ps, pn, pr)`` of a phase: frequencies (Hz), the measured spectra per
+    sensor, the measured, simulated, background and residual (measured - simulated)
+    power summed over the sensors (Hann window, zero-padded to 0.01 Hz or finer); None
+    without data."""
     if phase not in comparison.phases:
         return None
     e, n = _phase_data(comparison, phase)
@@ -118,7 +124,8 @@ def _spectra(comparison, phase):
     pe = np.sum(np.abs(E) ** 2, axis=0)
     ps = np.sum(np.abs(np.fft.rfft(n * w, n=nfft, axis=-1)) ** 2, axis=0)
     pn = np.broadcast_to(_background(comparison, nfft, float(np.sum(w ** 2))), pe.shape)
-    return f, E, pe, ps, pn
+    pr = np.sum(np.abs(np.fft.rfft((e - n) * w, n=nfft, axis=-1)) ** 2, axis=0)
+    return f, E, pe, ps, pn, pr
 
 
 def _modes(comparison) -> np.ndarray:
@@ -148,12 +155,32 @@ def shifted_mode_near(comparison, frequency_hz, *, phase=None) -> float | None:
     sp = _spectra(comparison, phase)
     if sp is None:
         return None
-    f, _, pe, ps, _ = sp
+    f, _, pe, ps, _, _ = sp
     width = _line_width(comparison, phase)
     for m in _modes(comparison):
         if abs(m - frequency_hz) / m < NEIGHBOUR and _moved_away(f, pe, ps, m, width):
             return float(m)
     return None
+
+
+def _refine_in_free_decay(comparison, f0: float) -> float:
+    """A line read from the whole response is shifted by the forcing spectrum; a free
+    decay too short to be searched (four periods of the line or more) still rings at the
+    mode's own frequency: the peak of its residual power within +-15 % of ``f0``."""
+    free = comparison.phases.get("free")
+    if free is None or free[1] - free[0] < 4.0 / f0:
+        return f0
+    sp = _spectra(comparison, "free")
+    if sp is None:
+        return f0
+    f, pr = sp[0], sp[5]
+    near = np.abs(f - f0) <= 0.15 * f0
+    if not near.any():
+        return f0
+    i = int(np.flatnonzero(near)[np.argmax(pr[near])])
+    if i in (int(np.flatnonzero(near)[0]), int(np.flatnonzero(near)[-1])):
+        return f0  # no maximum inside the band
+    return float(f[i] + (f[1] - f[0]) * _parabolic(np.log(np.maximum(pr, 1e-300)), i))
 
 
 def unexplained_peak(comparison, *, phase=None, tolerance=MODE_TOLERANCE,
@@ -166,12 +193,14 @@ def unexplained_peak(comparison, *, phase=None, tolerance=MODE_TOLERANCE,
     measured power, lies further than ``tolerance`` (relative) from every modelled mode,
     its measured power exceeds ``min_excess`` times the simulated power plus a
     background (the larger of the measured power before the train arrives and the
-    median measured power within 15 %, at least 1 Hz, of the line: noise and broad-band
-    response), and no modelled mode within 30 % of it is absent from the measurement
-    (such a line is more likely that mode, shifted by a stiffness change, than a new
-    one: :func:`shifted_mode_near`).  Among those the line with the largest measured
-    power times its excess (capped at 100) is taken; its frequency is refined by a
-    parabola through the log power.
+    median residual power, measured minus simulated, within 15 % of the line, at least
+    1 Hz and four resolution cells: noise and misfit), and no modelled mode within 30 %
+    of it is absent from the measurement (such a line is more likely that mode, shifted
+    by a stiffness change, than a new one: :func:`shifted_mode_near`).  Among those the
+    line with the largest measured power times its excess (capped at 100) is taken; its
+    frequency is refined by a parabola through the log power (and, for a line of the
+    whole response, by the peak of the residual power of a short free decay within
+    +-15 %: the forcing spectrum shifts a line of the forced response).
 
     Parameters
     ----------
@@ -196,7 +225,7 @@ def unexplained_peak(comparison, *, phase=None, tolerance=MODE_TOLERANCE,
     sp = _spectra(comparison, phase)
     if sp is None:
         return None
-    f, E, pe, ps, pn = sp
+    f, E, pe, ps, pn, pr = sp
     fs = float(comparison.fs)
     lowpass = getattr(comparison, "lowpass", None)
     top = fs / 2 * 0.95 if lowpass is None else min(fs / 2 * 0.95, 0.9 * lowpass.cutoff)
@@ -215,7 +244,7 @@ def unexplained_peak(comparison, *, phase=None, tolerance=MODE_TOLERANCE,
             continue
         if any(abs(m - f[i]) / m < NEIGHBOUR for m in moved):
             continue  # more likely that mode, shifted (a stiffness change), than a new one
-        bg = max(pn[i], _local_floor(f, pe, f[i]))
+        bg = max(pn[i], _local_floor(f, pr, f[i], min_half=max(1.0, 8 * width)))
         excess = pe[i] / max(ps[i] + bg, 1e-30 * pe[i] + 1e-300)
         score = pe[i] * min(excess, 100.0)
         if excess > min_excess and score > best_score:
@@ -224,6 +253,8 @@ def unexplained_peak(comparison, *, phase=None, tolerance=MODE_TOLERANCE,
         return None
     df = f[1] - f[0]
     f0 = float(f[best] + df * _parabolic(np.log(np.maximum(pe, 1e-300)), best))
+    if phase != "free":
+        f0 = _refine_in_free_decay(comparison, f0)
     band = (f >= 0.95 * f0) & (f <= 1.05 * f0)
     # the residual share over the whole response (the forced part holds a missing mode too)
     if "response" in comparison.phases:
@@ -322,9 +353,9 @@ class MissingMode(Effect):
     :meth:`configure` reads the frequency and the shape from the spectral line of the
     measured free decay that no modelled mode explains (else from the free-decay
     frequencies the damping step measured); the fit then tunes the frequency within
-    +-2 % of that line, the mode's participation (1 / modal mass, relative to the
-    bridge's mass rule: ``m L / 2`` for a bending sine of a uniform span) and its
-    damping.  Without such a line the configured effect has no parameters and does not
+    +-2 % of that line (wider when the line is less certain, see :attr:`band`), the
+    mode's participation (1 / modal mass, relative to the bridge's mass rule: ``m L / 2``
+    for a bending sine of a uniform span) and its damping.  Without such a line the configured effect has no parameters and does not
     change the model.
 
     Signature: a line in the measured spectrum, far from every modelled mode, that
@@ -344,6 +375,10 @@ class MissingMode(Effect):
         True once :meth:`configure` looked; with ``frequency_hz=None`` it found nothing.
     shape_mac : float or None
         MAC between the operating shape at the line and the chosen sine shape.
+    band : float
+        Relative half-width of the frequency search: 2 % around a line of the free
+        decay, 4 % around a frequency the damping step measured, 8 % around a line of
+        the whole response (a short free decay: the forcing spectrum shifts the line).
     """
 
     name = "missing_mode"
@@ -354,6 +389,7 @@ class MissingMode(Effect):
     damping_ratio: float = 0.015
     searched: bool = False
     shape_mac: float | None = None
+    band: float = FREQUENCY_BAND
 
     @property
     def found(self) -> bool:
@@ -365,7 +401,7 @@ class MissingMode(Effect):
         if not self.found:
             return ()
         f = self.frequency_hz if self.frequency_hz is not None else 10.0
-        lo, hi = ((1 - FREQUENCY_BAND) * f, (1 + FREQUENCY_BAND) * f) \
+        lo, hi = ((1 - self.band) * f, (1 + self.band) * f) \
             if self.frequency_hz is not None else (1.0, 30.0)
         z = float(np.clip(self.damping_ratio, 0.005, 0.07))
         return (Parameter("frequency_hz", lo, hi, f, "Hz", "frequency of the added mode"),
@@ -398,16 +434,18 @@ class MissingMode(Effect):
             f0, z0 = line
             # the operating shape at the evidence frequency, from the free decay
             shape = _shape_at(comparison, f0)
+            band = EVIDENCE_BAND
         else:
             f0, shape = peak["frequency_hz"], peak["shape"]
             z0 = _evidence_damping(f0, context)
+            band = FREQUENCY_BAND if peak["phase"] == "free" else RESPONSE_BAND
         x = comparison.measured.positions[:, 0]
         y = comparison.measured.positions[:, 1]
         k, tors, mac = best_shape(shape, x, y, L) if shape is not None else (1, False, None)
         z = z0 if z0 is not None and np.isfinite(z0) and z0 > 0 else self.damping_ratio
         return replace(self, frequency_hz=float(f0), sine_term=int(k), torsion=bool(tors),
                        damping_ratio=float(np.clip(z, 0.005, 0.07)), searched=True,
-                       shape_mac=None if mac is None else float(mac))
+                       shape_mac=None if mac is None else float(mac), band=band)
 
     def _mass_rule(self, bridge, transverse) -> float:
         """Modal mass (kg) of the unit-max shape by the bridge's mass rule (``m L / 2`` for
