@@ -355,8 +355,8 @@ class MissingMode(Effect):
     frequencies the damping step measured); the fit then tunes the frequency within
     +-2 % of that line (wider when the line is less certain, see :attr:`band`), the
     mode's participation (1 / modal mass, relative to the bridge's mass rule: ``m L / 2``
-    for a bending sine of a uniform span) and its damping.  Without such a line the configured effect has no parameters and does not
-    change the model.
+    for a bending sine of a uniform span) and its damping.  Without such a line the
+    configured effect has no parameters and does not change the model.
 
     Signature: a line in the measured spectrum, far from every modelled mode, that
     holds a large share of the residual energy.
