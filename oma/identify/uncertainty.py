@@ -106,9 +106,8 @@ def jackknife_modes(record: Record, modes: ModalSet, *, n_block_rows: int, ref_c
     if k < 4 or modes.n_modes == 0:
         return None
     rows = resolve_ref_channels(record.channels, ref_channels)
-    y = np.asarray(record.data, dtype=float)
-    y = y - y.mean(axis=1, keepdims=True)
-    sums, counts = _segment_sums(y, rows, max_lag, k)
+    # each segment's mean is removed by its correlation (no demeaned copy of the record)
+    sums, counts = _segment_sums(np.asarray(record.data, dtype=float), rows, max_lag, k)
     s_tot, c_tot = sums.sum(axis=0), counts.sum(axis=0)
     n_ch = record.n_channels
     rng = modes.meta.get("order_range") or []

@@ -154,15 +154,16 @@ def correlation(record: Record, *, max_lag: int, ref_channels=None,
     check_finite(data, "record.data", fix="remove or interpolate the NaN samples first "
                  "(e.g. record.select(time=...) to cut them out)")
     rows = resolve_ref_channels(record.channels, ref_channels)
-    y = data - data.mean(axis=1, keepdims=True)
+    mean = data.mean(axis=1, keepdims=True)
     if method == "auto":
         method = "blocked" if n >= 8 * max(max_lag + 1, 256) else "direct"
-    if method == "direct":
+    if method == "blocked":       # the mean is removed in the padded copy (one copy, not two)
+        sums = _lagged_sums_blocked(data, rows, max_lag, mean=mean)
+    elif method == "direct":
+        y = data - mean
         sums = _lagged_sums_direct(y, y[rows], max_lag)
-    elif method == "blocked":
-        sums = _lagged_sums_blocked(y, rows, max_lag)
     else:
-        sums = _lagged_sums_fft(y, rows, max_lag)
+        sums = _lagged_sums_fft(data - mean, rows, max_lag)
     counts = n - np.arange(max_lag + 1) if estimator == "unbiased" else np.full(max_lag + 1, n)
     values = sums / counts[:, None, None]
     return Correlation(values, record.fs, record.channels,
@@ -178,7 +179,8 @@ def _lagged_sums_direct(y: np.ndarray, yr: np.ndarray, max_lag: int) -> np.ndarr
     return out
 
 
-def _lagged_sums_blocked(y: np.ndarray, rows: np.ndarray, max_lag: int) -> np.ndarray:
+def _lagged_sums_blocked(y: np.ndarray, rows: np.ndarray, max_lag: int,
+                         mean: np.ndarray | None = None) -> np.ndarray:
     """sum_t y[:, t + k] y[rows, t]^T for k = 0..max_lag, by blocks in the frequency domain.
 
     Block b holds samples [bB, (b+1)B).  The zero-padded block s_b (length 2B)
@@ -187,6 +189,7 @@ def _lagged_sums_blocked(y: np.ndarray, rows: np.ndarray, max_lag: int) -> np.nd
     B is the smallest fast FFT length >= max(max_lag + 1, 64); the blocks are
     transformed in batches of about 2^17 samples (all channels), small enough
     to stay in the processor's cache (twice as fast as batches of 2^22).
+    ``mean`` (n_channels x 1), when given, is subtracted from ``y`` on the way.
     """
     from scipy.fft import irfft, next_fast_len, rfft
 
@@ -194,7 +197,10 @@ def _lagged_sums_blocked(y: np.ndarray, rows: np.ndarray, max_lag: int) -> np.nd
     b = next_fast_len(max(max_lag + 1, 64), real=True)
     n_blocks = -(-n // b)
     padded = np.zeros((n_ch, (n_blocks + 1) * b))
-    padded[:, :n] = y
+    if mean is None:
+        padded[:, :n] = y
+    else:
+        np.subtract(y, mean, out=padded[:, :n])
     out = np.zeros((b + 1, n_ch, rows.size), dtype=np.complex128)
     per = max(1, int(2 ** 17 // (n_ch * 2 * b)))     # blocks per batch
     for b0 in range(0, n_blocks, per):
