@@ -87,7 +87,7 @@ def test_error_history_of_two_added_effects(base):
 
 
 def test_hidden_traffic_stiffness(base):
-    meas = measured([with_effect(m, "traffic_stiffness", _softening(0.95)) for m in base],
+    meas = measured([with_effect(m, "traffic_stiffness", {"frequency_scale": 0.95}) for m in base],
                     seed=2)
     d = diagnose(base, meas, candidates=["traffic_stiffness", "damping", "axle_load_scale",
                                          "speed_variation", "amplitude_dependent_damping"])

@@ -95,7 +95,7 @@ def test_signatures_are_scores_and_point_at_the_right_effect(model):
                        modes=model.bridge.frequency_hz, speed=model.entry_speed,
                        train=model.train)
 
-    for hidden, params in [("axle_load_scale", [1.2]), ("traffic_stiffness", [0.95]),
+    for hidden, params in [("axle_load_scale", [1.2]), ("traffic_stiffness", {"frequency_scale": 0.95}),
                            ("load_eccentricity", [0.7])]:
         c = comparison(hidden, params)
         scores = {n: get_effect(n).signature(c, {"model": model}) for n in EFFECT_NAMES}

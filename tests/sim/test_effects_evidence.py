@@ -47,9 +47,9 @@ def test_per_mode_factors_change_only_the_targeted_frequencies(model):
     only1 = eff.apply(model, {"frequency_scale_1": 0.94, "frequency_scale_2": 1.0}).bridge.frequency_hz
     assert_allclose(only1, f0 * [0.94, 1, 1, 1])
     only2 = eff.apply(model, [1.0, 0.87]).bridge.frequency_hz
-    assert_allclose(only2, f0 * [1, 0.87, 0.87, 0.87])  # the modes above share the last factor
+    assert_allclose(only2, f0 * [1, 0.87, 1, 1])  # the modes above keep their frequencies
     three = eff.apply(model, [0.95, 0.9, 1.02]).bridge.frequency_hz
-    assert_allclose(three, f0 * [0.95, 0.9, 1.02, 1.02])
+    assert_allclose(three, f0 * [0.95, 0.9, 1.02, 1])
     # the modal masses (and shapes) stay: the stiffness changes
     assert_allclose(eff.apply(model, [0.9, 0.9]).bridge.modal_mass, model.bridge.modal_mass)
     # one factor for every mode, as before
@@ -130,7 +130,7 @@ def test_traffic_describe_follows_the_values(model):
     assert "mode 1 6.0 % lower" in d and "mode 2 5.0 % higher" in d
     f = model.bridge.frequency_hz
     assert f"{f[0]:.2f} Hz -> {0.94 * f[0]:.2f} Hz" in d
-    assert "the modes above mode 2 take its factor" in d
+    assert "the modes above mode 2 keep their identified frequencies" in d
     assert "unchanged" in eff.describe([1.0, 0.9])
 
 

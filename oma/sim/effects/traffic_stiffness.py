@@ -136,8 +136,9 @@ class TrafficStiffness(Effect):
     Parameters are ``frequency_scale_1 .. frequency_scale_n``: mode k by frequency in
     the model; ``n`` is the number of modes that respond (at least two when the model
     has them, at most four; the free-decay evidence may ask for more); modes above
-    the n-th share its factor (softening of the supports lowers every higher mode
-    too).  ``{"frequency_scale": s}`` sets every factor to ``s``.
+    the n-th keep the frequencies identified at ambient level (no evidence says
+    otherwise: they neither respond enough to be fitted nor show in the free
+    decays).  ``{"frequency_scale": s}`` alone sets every mode's factor to ``s``.
 
     Signature: in the free decay after the passage the measured peaks sit at
     different frequencies than the simulated ones; the residual grows with time in
@@ -214,16 +215,18 @@ class TrafficStiffness(Effect):
 
     def mode_factors(self, model, params=None) -> np.ndarray:
         """The factor on every mode of ``model`` (in the model's mode order)."""
+        f = model.bridge.frequency_hz
+        if isinstance(params, Mapping) and set(params) == {"frequency_scale"}:
+            return np.full(f.size, float(params["frequency_scale"]))   # one factor for all
         p = self.as_dict(params)
         n = len(p)
         fac = np.array([p[f"frequency_scale_{k}"] for k in range(1, n + 1)])
-        f = model.bridge.frequency_hz
         order = np.argsort(f, kind="stable")
         out = np.empty(f.size)
         rank = np.empty(f.size, dtype=int)
         rank[order] = np.arange(f.size)
         for j in range(f.size):
-            out[j] = fac[min(rank[j], n - 1)]
+            out[j] = fac[rank[j]] if rank[j] < n else 1.0
         return out
 
     # ------------------------------------------------------------ behaviour
@@ -279,5 +282,6 @@ class TrafficStiffness(Effect):
                 word = "lower" if v < 1 else "higher"
                 parts.append(f"mode {k} {100 * abs(v - 1):.1f} % {word} under traffic "
                              f"(x {v:.3f}){at}")
-        more = "" if f is not None and f.size <= n else f"; the modes above mode {n} take its factor"
+        more = ("" if f is not None and f.size <= n
+                else f"; the modes above mode {n} keep their identified frequencies")
         return "; ".join(parts) + more
