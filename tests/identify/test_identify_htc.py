@@ -175,3 +175,28 @@ def test_fdd_defaults_setup1(htc_dir):
     assert np.sum(~low & (ms.frequency_hz < 7)) >= 5
     assert set(ms.meta["damping_quality"]) == {"suspect"}
     assert np.sum(np.array(ms.quality) == "certain") >= 4
+
+
+@pytest.mark.parametrize("setup", [1, 2, 3, 4])
+def test_cli_same_modes_at_three_order_ranges(htc_dir, setup, tmp_path, capsys):
+    """`oma identify dheritaK.asc --fs 40 --orders 2:N` for N = 60, 120, 200, as a user
+    runs it: the seven consensus modes within 0.5 % in the JSON at every range, each
+    mode with its std, MPC, quality, quality_reason and damping_quality."""
+    import json
+
+    from oma.cli import main
+
+    for top in ORDER_RANGES:
+        out = tmp_path / f"m{top}.json"
+        rc = main(["identify", str(htc_dir / f"dherita{setup}.asc"), "--fs", "40",
+                   "--orders", f"2:{top}", "-q", "-o", str(out)])
+        assert rc == 0
+        modes = json.loads(out.read_text())["modes"]
+        f = np.array([m["frequency_hz"] for m in modes])
+        for c in CONSENSUS_SETUP1:
+            j = int(np.argmin(np.abs(f - c)))
+            assert abs(f[j] / c - 1) < 0.005, (setup, top, c, f.round(4))
+            m = modes[j]
+            assert m["quality"] in ("certain", "uncertain") and m["frequency_std"] > 0
+            assert {"mpc", "quality_reason", "damping_quality"} <= set(m)
+    capsys.readouterr()
