@@ -555,19 +555,27 @@ def _fdd_segments(rec, modes, fn, method_options, k: int = 4):
     opts = {key: v for key, v in method_options.items() if key not in ("nperseg", "noverlap")}
     import warnings
 
-    for j, (a, b) in enumerate(zip(edges[:-1], edges[1:])):
-        seg = rec.select(time=(a / rec.fs, b / rec.fs))
+    def analyse(seg, freqs):
         try:      # a quarter's own warnings (a bell too narrow) are not the record's
             with warnings.catch_warnings(record=True):
-                got = fn(seg, frequencies=list(modes.frequency_hz), **opts)
+                return fn(seg, frequencies=freqs, **opts)
         except ValueError:
-            continue
+            return None
+
+    for j, (a, b) in enumerate(zip(edges[:-1], edges[1:])):
+        seg = rec.select(time=(a / rec.fs, b / rec.fs))
+        got = analyse(seg, list(modes.frequency_hz))
+        # one mode the quarter cannot analyse (no peak, no decay) must not take the
+        # others with it: then each mode on its own
+        parts = ([got] * modes.n_modes if got is not None
+                 else [analyse(seg, [fm]) for fm in modes.frequency_hz])
         for m, fm in enumerate(modes.frequency_hz):
-            if got.n_modes == 0:
-                break
-            i = int(np.argmin(np.abs(got.frequency_hz - fm)))
-            if abs(got.frequency_hz[i] / fm - 1) < 0.05:
-                f_seg[j, m], z_seg[j, m] = got.frequency_hz[i], got.damping_ratio[i]
+            g = parts[m]
+            if g is None or g.n_modes == 0:
+                continue
+            i = int(np.argmin(np.abs(g.frequency_hz - fm)))
+            if abs(g.frequency_hz[i] / fm - 1) < 0.05:
+                f_seg[j, m], z_seg[j, m] = g.frequency_hz[i], g.damping_ratio[i]
     ok = np.all(np.isfinite(f_seg), axis=0)
     fstd = np.full(modes.n_modes, np.nan)
     zstd = np.full(modes.n_modes, np.nan)
