@@ -338,7 +338,9 @@ def fdd(record: Record | Spectrum, *, nperseg: int | None = None, noverlap: int 
     nperseg, noverlap, window
         Welch parameters (see :func:`oma.signal.csd_matrix`).
     frequencies : sequence of float, optional
-        Pick the peaks nearest to these frequencies, Hz (within 2 %).
+        Pick the peaks nearest to these frequencies, Hz (the highest line within
+        2 %; its frequency stays within those 2 % when the half-power bell runs
+        into a stronger neighbour).
     freq_range : (float, float), optional
         Band for automatic peak picking, Hz.
     prominence_db : float
@@ -371,6 +373,12 @@ def fdd(record: Record | Spectrum, *, nperseg: int | None = None, noverlap: int 
                         weak_prominence_db)
     f = res.frequency_hz
     freqs = [_refine_peak(f, res.singular_values[:, k], p) for p, k in peaks]
+    if frequencies is not None:
+        # a requested line on the skirt of a stronger neighbour: the half-power centroid
+        # runs into the neighbour; the line itself (within +-2 %) is the estimate then
+        df = f[1] - f[0]
+        freqs = [fr if abs(fr - f[p]) <= max(0.02 * f[p], 1.5 * df) else float(f[p])
+                 for fr, (p, _) in zip(freqs, peaks)]
     zetas = [_half_power_damping(f, res.singular_values[:, k], p) for p, k in peaks]
     zetas = [z if np.isfinite(z) else 0.0 for z in zetas]
     shapes = []

@@ -200,3 +200,17 @@ def test_cli_same_modes_at_three_order_ranges(htc_dir, setup, tmp_path, capsys):
             assert m["quality"] in ("certain", "uncertain") and m["frequency_std"] > 0
             assert {"mpc", "quality_reason", "damping_quality"} <= set(m)
     capsys.readouterr()
+
+
+def test_fdd_requested_frequency_stays_near_the_request(htc_dir):
+    """FDD at a requested frequency on a quarter of setup 1 (82 s, lines 0.078 Hz): the
+    3.85 Hz line lies on the skirt of the stronger 4.24 Hz peak; its estimate stays
+    within 2 % of the consensus 3.8544 Hz (the half-power centroid gave 4.10-4.15 Hz)."""
+    from oma.identify import fdd
+
+    rec = load_htc(htc_dir, 1)
+    n = rec.n_samples
+    for k in range(4):
+        seg = rec.select(time=(k * n / 4 / rec.fs, (k + 1) * n / 4 / rec.fs))
+        got = fdd(seg, frequencies=[3.8544])
+        assert abs(got.frequency_hz[0] / 3.8544 - 1) <= 0.02, (k, got.frequency_hz)
