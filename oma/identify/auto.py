@@ -306,7 +306,8 @@ def _zoom_pass(rec, method, orders_arr, modes, f_low, ref_channels, opts,
                                **{**zopts, "n_block_rows": rows})
         stab = stabilization(poles, **{**(stabilization_options or {}),
                                        "freq_range": (0.0, edge)})
-        found = select_modes(stab, **(selection_options or {}))
+        # only its 'certain' modes are used: no frequency-stable fallback there
+        found = select_modes(stab, **{**(selection_options or {}), "frequency_stable": False})
     except ValueError:      # too short or infeasible at the half rate: nothing to add
         return modes, None
     summary = {"fs": float(rz.fs), "band_hz": [0.0, float(edge)], "n_block_rows": int(rows),

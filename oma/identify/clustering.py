@@ -100,7 +100,8 @@ def cluster_poles(poles: PoleSet, *, freq_tol: float = 0.01, min_mac: float = 0.
 def select_modes(poles: PoleSet, *, frequencies=None, freq_tol: float = 0.01,
                  min_mac: float = 0.9, min_poles: int | None = None,
                  min_poles_uncertain: int | None = None, search_tol: float = 0.05,
-                 min_mpc: float = 0.0, **stabilization_options) -> ModalSet:
+                 min_mpc: float = 0.0, frequency_stable: bool = True,
+                 **stabilization_options) -> ModalSet:
     """Physical modes from the stable poles of a multi-order PoleSet.
 
     Parameters
@@ -126,6 +127,9 @@ def select_modes(poles: PoleSet, *, frequencies=None, freq_tol: float = 0.01,
         Relative search window of the manual override.
     min_mpc : float
         Drop modes whose shape has a smaller MPC (default 0: keep all).
+    frequency_stable : bool
+        Also report, as 'uncertain', clusters of poles stable in frequency and
+        shape but not in damping (see the module docstring; default True).
     **stabilization_options
         Passed to :func:`stabilization` when it has to be run.
 
@@ -180,7 +184,9 @@ def select_modes(poles: PoleSet, *, frequencies=None, freq_tol: float = 0.01,
                 continue        # sporadic: noise poles that happen to line up
             chosen.append((c, f"found by {c.size} model orders ({lo}..{hi}), fewer than "
                               f"{min_poles}"))
-        chosen += _frequency_stable(poles, chosen, all_orders, freq_tol, min_mac, min_poles)
+        if frequency_stable:
+            chosen += _frequency_stable(poles, chosen, all_orders, freq_tol, min_mac,
+                                        min_poles)
     else:
         chosen = _manual(np.atleast_1d(np.asarray(frequencies, dtype=float)), clusters, poles,
                          search_tol, min_poles, freq_tol, min_mac)
@@ -245,8 +251,6 @@ def _frequency_stable(poles, chosen, all_orders, freq_tol, min_mac, min_poles):
     """
     from .stabilization import STABLE_FREQUENCY
 
-    labels = cluster_poles(poles, freq_tol=freq_tol, min_mac=min_mac,
-                           min_class=STABLE_FREQUENCY)
     f = poles.frequency_hz
     used = np.zeros(len(poles), dtype=bool)
     meds = []
@@ -254,6 +258,17 @@ def _frequency_stable(poles, chosen, all_orders, freq_tol, min_mac, min_poles):
         used[c] = True
         meds.append(float(np.median(f[c])))
     chosen = list(chosen)
+    # only poles away from the chosen modes are clustered (fewer pairs)
+    cls = np.asarray(poles.indicators["stability"])
+    free = (cls >= STABLE_FREQUENCY) & ~used
+    for m in meds:
+        free &= np.abs(f - m) > freq_tol * m
+    if np.count_nonzero(free) < min_poles:
+        return []
+    labels = np.full(len(poles), -1, dtype=np.int64)
+    sub = np.flatnonzero(free)
+    labels[sub] = cluster_poles(poles.select(sub), freq_tol=freq_tol, min_mac=min_mac,
+                                min_class=STABLE_FREQUENCY)
     mac_tol = float(poles.meta.get("stabilization", {}).get("mac_tol", 0.98))
     mac_prev = poles.indicators.get("mac_prev")
     out = []
