@@ -48,6 +48,12 @@ class DiagnoseOptions:
         Subtracted from the relative validation improvement per fitted parameter (score).
     min_improvement : float
         Smallest relative fall of the validation error that counts (default 0.25).
+    min_improvement_later : float
+        The same from the second step on (default 0.15), where every validation
+        passage must also improve: the residual left after the first effect is mostly
+        the model-form error of the baseline, which no effect removes, so a second
+        effect's fall is a smaller share of it; its consistency over the validation
+        passages is the stronger test.
     noise_factor : float
         The fall must also exceed this times the noise floor of the validation passages.
     max_evaluations : int
@@ -84,6 +90,7 @@ class DiagnoseOptions:
 
     penalty: float = 0.03
     min_improvement: float = 0.25
+    min_improvement_later: float = 0.15
     noise_factor: float = 1.0
     max_evaluations: int = 14
     realisations: int = 3
@@ -311,6 +318,7 @@ def diagnose(baselines, measured, *, fit_passage=0, validation_passage=None,
     setting = Setting(setups=setups, evaluate=evaluate, fit=fit, validation=val, floors=floors,
                       calibration=calibration, evidence=dict(evidence or {}),
                       penalty=opts.penalty, min_improvement=opts.min_improvement,
+                      min_improvement_later=opts.min_improvement_later,
                       noise_factor=opts.noise_factor, max_evaluations=opts.max_evaluations,
                       realisations=opts.realisations, calibrate=opts.calibrate,
                       refine=opts.refine, f_tol=f_tol, z_tol=float(opts.damping_tolerance))

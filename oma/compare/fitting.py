@@ -313,3 +313,68 @@ def refine(effect, params, values, build: Callable, calibration: dict, skip, eva
     z, _ = coordinate_descent(objective, x0, np.array(lo), np.array(hi), rounds=2,
                               evaluations=max_evaluations)
     return unpack(z)
+
+
+def joint_refine(params: Sequence, values: Sequence, stack_params: Sequence,
+                 stack_values: Sequence, build: Callable, error: Callable, evaluate,
+                 names: Sequence[str], max_evaluations: int = 10):
+    """Fit a candidate's parameters together with those of the effects added before it.
+
+    Forward selection fits each new effect on the residual the earlier ones leave; an
+    earlier effect may have taken up part of what the new one explains (a frequency
+    factor that detunes a resonance to match an amplitude that heavier axles explain).
+    Coordinate descent over both, from the values found one at a time.
+
+    Parameters
+    ----------
+    params, values : sequence
+        The candidate's Parameters and fitted values.
+    stack_params : sequence of sequence of Parameter
+        Per earlier effect, the Parameters it was fitted with.
+    stack_values : sequence of mapping
+        Per earlier effect, its values (name -> value).
+    build : callable
+        ``build(name, stack_values, values) -> PassageModel``.
+    error : callable
+        ``error(comparison) -> float`` (the candidate's judged error).
+    evaluate : Evaluator
+    names : sequence of str
+        Fit passages.
+
+    Returns
+    -------
+    values : list of float
+    stack_values : list of dict
+    error : float
+    """
+    flat = [(i, p) for i, ps in enumerate(stack_params) for p in ps
+            if p.name in stack_values[i]]
+    allp = [p for _, p in flat] + list(params)
+    lo = np.array([_to_search(p, p.low) for p in allp])
+    hi = np.array([_to_search(p, p.high) for p in allp])
+    x0 = np.clip([_to_search(p, stack_values[i][p.name]) for i, p in flat]
+                 + [_to_search(p, v) for p, v in zip(params, values)], lo, hi)
+    n_s = len(flat)
+    cache = {}
+
+    def unpack(z):
+        sv = [dict(v) for v in stack_values]
+        for (i, p), v in zip(flat, z[:n_s]):
+            sv[i][p.name] = _from_search(p, v)
+        return [_from_search(p, v) for p, v in zip(params, z[n_s:])], sv
+
+    def objective(z):
+        key = tuple(np.round(z, 10))
+        if key not in cache:
+            vals, sv = unpack(z)
+            try:
+                e = float(np.mean([error(evaluate(build(n, sv, vals), n, dtw=False))
+                                   for n in names]))
+                cache[key] = e if math.isfinite(e) else BAD
+            except ValueError:
+                cache[key] = BAD
+        return cache[key]
+
+    z, _ = coordinate_descent(objective, x0, lo, hi, rounds=2, evaluations=max_evaluations)
+    vals, sv = unpack(z)
+    return vals, sv, objective(z)

@@ -83,6 +83,12 @@ class CandidateResult:
         effect, ...
     effect_object : Effect
         The configured effect that was fitted (to add it to a model).
+    fitted_parameters : tuple of Parameter
+        The parameters that were fitted (bounds and starts).
+    stack_parameters : tuple of mapping
+        From the second step on, when the candidate was fitted together with the effects
+        added before it: their refitted values, one mapping per earlier step (empty: they
+        kept their values).
     """
 
     effect: str
@@ -107,6 +113,8 @@ class CandidateResult:
     validation_errors: Mapping = field(default_factory=dict)
     step: int = 1
     effect_object: object = field(default=None, repr=False)
+    fitted_parameters: tuple = field(default=(), repr=False)
+    stack_parameters: tuple = ()
 
     @property
     def spread(self) -> float:
@@ -144,6 +152,9 @@ class Step:
     metric : str
     comparisons : mapping
         Passage -> Comparison of the model with every effect added so far.
+    parameters : mapping
+        The effect's values in the final model: its own fit, or the values a later
+        step refitted it to together with the effect that step added.
     """
 
     candidate: CandidateResult
@@ -151,14 +162,20 @@ class Step:
     error_after: Mapping
     metric: str
     comparisons: Mapping = field(repr=False, default_factory=dict)
+    parameters: Mapping | None = None
 
     @property
     def effect(self) -> str:
         return self.candidate.effect
 
+    @property
+    def values(self) -> Mapping:
+        """The effect's parameters in the final model."""
+        return self.candidate.parameters if self.parameters is None else self.parameters
+
     def to_dict(self) -> dict:
         return {"effect": self.effect,
-                "parameters": {k: num(v) for k, v in self.candidate.parameters.items()},
+                "parameters": {k: num(v) for k, v in self.values.items()},
                 "error_before": {k: num(v) for k, v in self.error_before.items()},
                 "error_after": {k: num(v) for k, v in self.error_after.items()},
                 "metric": self.metric,
@@ -324,7 +341,7 @@ class Diagnosis:
                          f"{self.baseline[val].nmae:.3f} (validation)")
         for k, s in enumerate(self.steps):
             r = s.candidate
-            ps = ", ".join(f"{a} = {b:.4g}" for a, b in r.parameters.items())
+            ps = ", ".join(f"{a} = {b:.4g}" for a, b in s.values.items())
             lines.append(f"step {k + 1}: + {r.effect} ({ps or 'no parameters'}): {s.metric} "
                          f"{s.error_before['fit']:.3f} -> {s.error_after['fit']:.3f} (fit), "
                          f"{s.error_before['validation']:.3f} -> "
@@ -350,5 +367,5 @@ class Diagnosis:
             h = h.append("calibrated", dict(self.baseline), parameters=cal)
         for s in self.steps:
             h = h.append(f"+ {s.effect}", dict(s.comparisons),
-                         parameters=dict(s.candidate.parameters))
+                         parameters=dict(s.values))
         return h

@@ -16,7 +16,8 @@ from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
-from .fitting import (at_bound, calibrated, effect_error, fit_effect, pooled_spectral_log,
+from .fitting import (at_bound, calibrated, effect_error, fit_effect, joint_refine,
+                      pooled_spectral_log,
                       realisations, refine)
 from .result import CandidateResult, Step
 
@@ -41,7 +42,7 @@ class Setting:
         The baseline calibration ('frequency_scale', 'damping_scale').
     evidence : mapping
         What other steps measured: 'free_decay' -> {passage: [(f_hz, zeta), ...]}.
-    penalty, min_improvement, noise_factor : float
+    penalty, min_improvement, min_improvement_later, noise_factor : float
     max_evaluations, realisations : int
     calibrate, refine : bool
     f_tol, z_tol : float
@@ -56,6 +57,7 @@ class Setting:
     evidence: Mapping = field(default_factory=dict)
     penalty: float = 0.03
     min_improvement: float = 0.25
+    min_improvement_later: float = 0.15
     noise_factor: float = 1.0
     max_evaluations: int = 14
     realisations: int = 3
@@ -87,15 +89,17 @@ def _mean(vals) -> float:
     return float(np.mean(v)) if v else float("nan")
 
 
-def thresholds_for(current: Mapping, setting: Setting, metric: str) -> dict:
+def thresholds_for(current: Mapping, setting: Setting, metric: str, step: int = 1) -> dict:
     """Validation passage -> the error fall required on ``metric``: the larger of
-    ``min_improvement`` times the current error and ``noise_factor`` times the noise floor."""
+    ``min_improvement`` (``min_improvement_later`` from the second step on) times the
+    current error and ``noise_factor`` times the noise floor."""
+    share = setting.min_improvement if step <= 1 else setting.min_improvement_later
     out = {}
     for n in setting.validation:
         e0 = judged_error(current[n], metric)
         fl = setting.floors.get(n, {}).get(metric, 0.0)
         fl = fl if fl is not None and math.isfinite(fl) else 0.0
-        out[n] = max(setting.min_improvement * e0, setting.noise_factor * fl)
+        out[n] = max(share * e0, setting.noise_factor * fl)
     return out
 
 
@@ -172,7 +176,7 @@ def _sentence(eff, values: Mapping) -> str:
 
 
 def score_candidate(eff, setting: Setting, *, step: int, stack: Sequence, current: Mapping,
-                    say: Callable = lambda m: None):
+                    say: Callable = lambda m: None, stack_params: Sequence = ()):
     """Configure, fit and validate one candidate on top of the current model.
 
     Parameters
@@ -185,6 +189,10 @@ def score_candidate(eff, setting: Setting, *, step: int, stack: Sequence, curren
         Effects added so far.
     current : mapping
         Passage -> Comparison of the current model (baseline + stack).
+    stack_params : sequence of sequence of Parameter, optional
+        The Parameters each effect of ``stack`` was fitted with: from the second step on,
+        a promising candidate is then fitted together with them (their refitted values
+        in ``stack_parameters`` of the result).
 
     Returns
     -------
@@ -219,6 +227,23 @@ def score_candidate(eff, setting: Setting, *, step: int, stack: Sequence, curren
                              lambda n, c, v: build_model(setting, n, stack, c, eff_c, v),
                              cal, tuple(eff_c.overrides), ev, fit, setting.f_tol,
                              setting.z_tol, setting.max_evaluations)
+    stack_values = ()
+    if (step > 1 and setting.refine and params and not eff_c.stochastic and stack_params
+            and len(stack_params) == len(stack) and any(stack_params)
+            and not any(getattr(e, "stochastic", False) for e, _ in stack)
+            and e_fit is not None and e_fit < 0.98 * e0_fit):
+        # promising on top of the earlier effects: fit it together with them
+        def build_joint(n, sv, vals):
+            return build_model(setting, n, [(e, v) for (e, _), v in zip(stack, sv)], cal,
+                               eff_c, vals)
+
+        v2, sv2, e2 = joint_refine(params, values, stack_params, [v for _, v in stack],
+                                   build_joint, eff_c.error, ev, fit,
+                                   max_evaluations=setting.max_evaluations)
+        if e2 < e_fit:
+            values, e_fit = v2, e2
+            stack_values = tuple(MappingProxyType(v) for v in sv2)
+            stack = [(e, dict(v)) for (e, _), v in zip(stack, sv2)]
     try:
         reals = realisations(eff_c, setting.realisations)
         mods = {n: build(n, eff_c, values) for n in setting.passages}
@@ -232,13 +257,15 @@ def score_candidate(eff, setting: Setting, *, step: int, stack: Sequence, curren
     before = {"fit": e0_fit, "validation": _mean([b for b, _ in per_val.values()])}
     after = {"fit": _mean([effect_error(eff_c, all_comps[n]) for n in fit]),
              "validation": _mean([a for _, a in per_val.values()])}
-    thr = _mean(thresholds_for(current, setting, metric).values())
+    thr = _mean(thresholds_for(current, setting, metric, step).values())
     drop = before["validation"] - after["validation"]
     rel = drop / before["validation"] if before["validation"] > 0 else 0.0
     departs = eff_c.departs(values, params)
     bound = tuple(at_bound(params, values)) if params else ()
     # a fit ending on a bound found no minimum inside the range: it never counts alone
-    significant = bool(drop > thr and after["fit"] < before["fit"] and departs and not bound)
+    consistent = step <= 1 or all(a < b for b, a in per_val.values())
+    significant = bool(drop > thr and after["fit"] < before["fit"] and departs and not bound
+                       and consistent)
     gain = float(np.clip(rel - setting.penalty * len(params), 0.0, 1.0))
     score = 0.85 * gain + 0.15 * sig
     pdict = dict(zip((p.name for p in params), values))
@@ -267,7 +294,8 @@ def score_candidate(eff, setting: Setting, *, step: int, stack: Sequence, curren
         evidence=evidence, comparisons=MappingProxyType(comps), models=MappingProxyType(mods),
         requires=tuple(eff_c.requires), seconds=time.perf_counter() - t0,
         calibration=MappingProxyType(cal), at_bound=bound,
-        validation_errors=MappingProxyType(per_val), step=step, effect_object=eff_c)
+        validation_errors=MappingProxyType(per_val), step=step, effect_object=eff_c,
+        fitted_parameters=tuple(params), stack_parameters=stack_values)
     say(f"    {eff_c.name}: validation {metric} {before['validation']:.3f} -> "
         f"{after['validation']:.3f}{' *' if significant else ''}"
         f"{' (at a bound: ' + ', '.join(bound) + ')' if bound else ''} "
@@ -347,6 +375,7 @@ def forward_selection(candidates: Sequence, setting: Setting, baseline: Mapping,
     remaining = list(candidates)
     n_params = 0
     prior: dict = {}
+    stack_params: list = []
     for step in range(1, max_steps + 1):
         t0 = time.perf_counter()
         pool = [e for e in remaining if len(e.parameters) + n_params <= max_parameters
@@ -374,7 +403,8 @@ def forward_selection(candidates: Sequence, setting: Setting, baseline: Mapping,
         results = []
         for k, eff in enumerate(pool):
             say(f"[{step}.{k + 1}/{len(pool)}] {eff.name}")
-            r = score_candidate(eff, setting, step=step, stack=stack, current=current, say=say)
+            r = score_candidate(eff, setting, step=step, stack=stack, current=current, say=say,
+                                stack_params=stack_params)
             if r is not None:
                 results.append(r)
                 if step == 1:
@@ -387,7 +417,16 @@ def forward_selection(candidates: Sequence, setting: Setting, baseline: Mapping,
         if winner is None:
             say(f"step {step}: nothing lowers the validation error beyond the noise; stop")
             break
+        if winner.stack_parameters:
+            # the winner was fitted together with the earlier effects: their new values
+            stack = [(e, dict(v)) for (e, _), v in zip(stack, winner.stack_parameters)]
+            steps = [replace(s_, parameters=MappingProxyType(dict(v)))
+                     for s_, v in zip(steps, winner.stack_parameters)]
+            say(f"step {step}: refitted with it: " + "; ".join(
+                f"{e.name} " + ", ".join(f"{k} = {x:.4g}" for k, x in v.items())
+                for (e, _), v in zip(stack, winner.stack_parameters)))
         stack.append((winner.effect_object, dict(winner.parameters)))
+        stack_params.append(tuple(winner.fitted_parameters))
         setting = replace(setting, calibration=dict(winner.calibration))
         n_params += len(winner.parameters)
         steps.append(_step(setting, winner, current, winner.comparisons))
