@@ -452,8 +452,22 @@ def _grid_data(n_ch, minutes, folder):
     return path
 
 
-def _run_child(python, tool, data, max_order, i, timeout, warm_limit):
-    """Run one tool at one grid point in a fresh process; the events it printed."""
+def _rss_gb(pid):
+    try:
+        with open(f"/proc/{pid}/status") as fh:
+            for line in fh:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1]) / 2 ** 20
+    except OSError:
+        pass
+    return 0.0
+
+
+def _run_child(python, tool, data, max_order, i, timeout, warm_limit, mem_limit_gb=8.0):
+    """Run one tool at one grid point in a fresh process; the events it printed.
+
+    The child is stopped at its timeout, or when its resident memory passes
+    ``mem_limit_gb`` (the machine is shared: a tool must not push others out)."""
     import json
     import queue
     import subprocess
@@ -476,8 +490,16 @@ def _run_child(python, tool, data, max_order, i, timeout, warm_limit):
     deadline = time.monotonic() + timeout + 120      # + the load of the record
     while True:
         try:
-            line = lines.get(timeout=max(deadline - time.monotonic(), 0.01))
+            line = lines.get(timeout=min(max(deadline - time.monotonic(), 0.01), 0.5))
         except queue.Empty:
+            rss = _rss_gb(proc.pid)
+            if rss > mem_limit_gb:
+                proc.kill()
+                proc.wait()
+                events["memory"] = round(rss, 1)
+                break
+            if time.monotonic() < deadline:
+                continue
             proc.kill()
             proc.wait()
             events["timeout"] = True
@@ -503,7 +525,8 @@ def _cell(ev, key, fmt):
 
 
 def grid(python, folder, out_md, *, timeout=300.0, warm_limit=60.0, tools=GRID_TOOLS,
-         channels=GRID_CHANNELS, orders=GRID_ORDERS, minutes=GRID_MINUTES):
+         channels=GRID_CHANNELS, orders=GRID_ORDERS, minutes=GRID_MINUTES, mem_limit_gb=8.0,
+         raw_path=None):
     """The fair benchmark grid: every tool with its own automatic selection, fresh process.
 
     For each record (channels x minutes, simulated deck, SNR 10) and max model
@@ -511,10 +534,12 @@ def grid(python, folder, out_md, *, timeout=300.0, warm_limit=60.0, tools=GRID_T
     tool runs in its own fresh process (``benchmarks/_peers.py``): *first* =
     import of the tool + first call, *warm* = a second call in the same
     process, *peak* = the process's peak resident memory above what it held
-    after loading the record.  A call longer than ``timeout`` is stopped; a
-    tool that timed out is not run on the larger records of the same order
-    (it would time out too).  Rows are printed as they come and the table is
-    written to ``out_md``.
+    after loading the record.  A call longer than ``timeout`` is stopped, and
+    so is a process whose resident memory passes ``mem_limit_gb``; a tool
+    stopped so is not run on the larger records (same or higher order, as many
+    minutes or more, as many channels or more).  Rows are printed as they come
+    and written, as JSON lines, to ``raw_path`` (default beside ``out_md``);
+    :func:`grid_table` makes the table.
     """
     import json
 
@@ -526,7 +551,7 @@ def grid(python, folder, out_md, *, timeout=300.0, warm_limit=60.0, tools=GRID_T
             "note")
     lines_out = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
     print("\n".join(lines_out))
-    raw_path = Path(out_md).with_suffix(".jsonl")
+    raw_path = Path(raw_path) if raw_path else Path(out_md).with_suffix(".jsonl")
     raw = open(raw_path, "w")
     for mins in minutes:
         for n_ch in channels:
@@ -537,20 +562,24 @@ def grid(python, folder, out_md, *, timeout=300.0, warm_limit=60.0, tools=GRID_T
                 i = max(GRID_BLOCK_ROWS, int(np.ceil((max_order + 2) / n_ch)))
                 for tool in tools:
                     load = os.getloadavg()[0]
-                    prior = timed_out.get((tool, max_order))
-                    if prior is not None and prior[0] <= mins and prior[1] <= n_ch:
-                        row = (str(n_ch), str(mins), str(max_order), tool,
-                               f"timeout >{timeout:.0f} s", "", "", "", "", "", "", "",
-                               f"not run: timed out at {prior[1]} ch x {prior[0]} min")
+                    prior = min((v for (t, o), v in timed_out.items()
+                                 if t == tool and o <= max_order and v[0] <= mins
+                                 and v[1] <= n_ch), default=None)
+                    if prior is not None:
+                        row = (str(n_ch), str(mins), str(max_order), tool, "not run", "",
+                               "", "", "", "", "", "", f"stopped at {prior[1]} ch x "
+                               f"{prior[0]} min (time or memory)")
                         ev = {"skipped": True}
                     else:
-                        ev = _run_child(python, tool, data, max_order, i, timeout, warm_limit)
+                        ev = _run_child(python, tool, data, max_order, i, timeout, warm_limit,
+                                        mem_limit_gb)
                         first, warm = ev.get("first"), ev.get("warm")
                         note = []
-                        if ev.get("timeout"):
+                        if ev.get("timeout") or ev.get("memory"):
                             timed_out.setdefault((tool, max_order), (mins, n_ch))
                         if first is None:
                             label = (f"timeout >{timeout:.0f} s" if ev.get("timeout")
+                                     else f"memory >{ev['memory']:.0f} GB" if ev.get("memory")
                                      else "failed")
                             if ev.get("error"):
                                 note.append(ev["error"])
@@ -618,8 +647,11 @@ def grid_table(jsonl_paths, out_md=None, *, timeout=300.0, warm_limit=60.0):
             note = []
             cells = [""] * 11
             if ev.get("skipped"):
-                cells[0] = f"timeout >{timeout:.0f} s"
-                note.append("not run: timed out on a smaller record")
+                cells[0] = "not run"
+                note.append("timed out or out of memory on a smaller record or order")
+            elif ev.get("memory") and first is None:
+                cells[0] = f"memory >{ev['memory']:.0f} GB"
+                note.append("stopped: resident memory above the limit")
             elif first is None:
                 cells[0] = f"timeout >{timeout:.0f} s" if ev.get("timeout") else "failed"
                 if ev.get("error"):
@@ -706,6 +738,10 @@ def main(argv=None):
     p.add_argument("--python", default=sys.executable,
                    help="--grid: the interpreter that has the peers installed")
     p.add_argument("--timeout", type=float, default=300.0, help="--grid: per-call timeout, s")
+    p.add_argument("--mem-limit-gb", type=float, default=8.0,
+                   help="--grid: stop a tool whose resident memory passes this, GB")
+    p.add_argument("--raw", default=None, help="--grid: the JSON lines file (default beside "
+                   "--out-md)")
     p.add_argument("--warm-limit", type=float, default=60.0,
                    help="--grid: skip the warm call when the first took longer, s")
     p.add_argument("--channels", default=",".join(map(str, GRID_CHANNELS)))
@@ -731,7 +767,8 @@ def main(argv=None):
         ints = (lambda t: tuple(int(v) for v in t.split(",")))
         kw = dict(timeout=args.timeout, warm_limit=args.warm_limit,
                   tools=tuple(args.tools.split(",")), channels=ints(args.channels),
-                  orders=ints(args.orders), minutes=ints(args.minutes))
+                  orders=ints(args.orders), minutes=ints(args.minutes),
+                  mem_limit_gb=args.mem_limit_gb, raw_path=args.raw)
         if args.data_dir:
             Path(args.data_dir).mkdir(parents=True, exist_ok=True)
             grid(args.python, args.data_dir, args.out_md, **kw)
