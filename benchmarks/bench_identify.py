@@ -5,6 +5,16 @@
     python benchmarks/bench_identify.py --hours 2    # a shorter stream
     python benchmarks/bench_identify.py --oma-scaling 5   # oma only: SSI-data, 6..96 channels
     python benchmarks/bench_identify.py --startup    # fresh processes: import oma, oma identify
+    python benchmarks/bench_identify.py --grid --python VENV/bin/python   # the fair grid
+    python benchmarks/bench_identify.py --table RUN.jsonl [RUN2.jsonl ...]  # its table again
+
+The grid (``--grid``): every tool with its own automatic mode selection
+(oma's ``identify``, pyOMA2's clustering, KOMA's HDBSCAN clustering,
+modalyzer's ``Stable_Poles``; see ``benchmarks/_peers.py``), model orders 2,
+4, ..., 40 or 120 for every tool, channels 6 / 12 / 24 / 48 / 96 x 10 / 60
+minutes, each tool in a fresh process per point (first call with its import,
+then a warm call), peak memory, accuracy, a per-call timeout and a memory
+limit; the table goes to ``benchmarks/results/identify_grid.md``.
 
 Peers are benchmark-only extras (never imported by oma or its tests); install
 them next to oma, e.g. in a venv with ``--system-site-packages``::
