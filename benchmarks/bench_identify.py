@@ -680,7 +680,7 @@ def grid_table(jsonl_paths, out_md=None, *, timeout=300.0, warm_limit=60.0):
                          spurious, "", ""]
                 best[tool] = (first["wall"], warm["wall"] if warm else None, missed,
                               int(spurious))
-            cells[9] = f"{r['load']:.1f}"
+            cells[9] = "" if r.get("load") is None else f"{r['load']:.1f}"
             cells[10] = "; ".join(note)
             out.append("| " + " | ".join([str(n_ch), str(mins), str(order), tool] + cells)
                        + " |")
