@@ -20,14 +20,15 @@ _POLE_METHODS = {"ssi-cov": ssi_cov, "ssi-data": ssi_data, "era": era}
 
 
 def _check_band_energy(record: Record, freq_range) -> None:
-    from scipy.signal import welch
+    from ._common import welch_psd
 
     lo, hi = freq_range
     nyq = record.fs / 2
     if lo >= nyq:
         raise ValueError(f"freq_range=({lo:g}, {hi:g}) Hz starts above the Nyquist frequency "
                          f"{nyq:g} Hz; choose a band below {nyq:g} Hz")
-    f, p = welch(record.data, fs=record.fs, nperseg=min(record.n_samples, 1024), axis=1)
+    f, p = welch_psd(np.asarray(record.data, dtype=float), record.fs,
+                     min(record.n_samples, 1024), detrend="constant")
     band = (f >= lo) & (f <= hi)
     tot = p.sum()
     if not band.any() or p[:, band].sum() <= 1e-8 * tot:

@@ -178,14 +178,14 @@ def record_band(record: Record) -> dict:
     dict
         ``{'f_low_peak': Hz or None, 'f_high': Hz, 'nperseg': int}``.
     """
-    from scipy.signal import find_peaks, welch
+    from ._common import peaks_by_prominence, welch_psd
 
     data = np.asarray(record.data, dtype=float)
     n = data.shape[1]
     nper = int(min(8192, 2 ** np.floor(np.log2(max(n // 8, 64)))))
     nper = min(nper, n)
     data = data - data.mean(axis=1, keepdims=True)
-    f, p = welch(data, fs=record.fs, nperseg=nper, axis=1, detrend=False)
+    f, p = welch_psd(data, record.fs, nper, detrend=False)
     tot = p.sum(axis=1, keepdims=True)
     p = p / np.where(tot > 0, tot, 1.0)
     a = p.mean(axis=0)
@@ -199,7 +199,7 @@ def record_band(record: Record) -> dict:
         f_high = float(f[-1])
     la = 10 * np.log10(a + 1e-300)
     lo_line = 4 * record.fs / nper
-    pk, _ = find_peaks(la, prominence=3.0)
+    pk = peaks_by_prominence(la, 3.0)
     pk = pk[(f[pk] > lo_line) & (la[pk] >= la[f > lo_line].max() - 30.0)] if pk.size else pk
     return {"f_low_peak": float(f[pk[0]]) if pk.size else None, "f_high": f_high,
             "nperseg": nper}
