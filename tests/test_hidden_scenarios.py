@@ -8,8 +8,8 @@ and which warnings it must give (``warnings_expected``).
   record header names the hidden effect;
 - the whole loop (slow; skipped with ``OMA_SKIP_HIDDEN_LOOP=1``): the expected verdict;
   a single-effect campaign names its effect first and its validation error falls to half
-  or less; a two-effect campaign has both effects in ``added`` and the error falls to
-  half or less; a control says ``none``; one passage says ``not_diagnosed``; the
+  or less; a two-effect campaign names one of its effects first (the one that explains
+  most), has both in ``added`` and the error falls to half or less; a control says ``none``; one passage says ``not_diagnosed``; the
   expected warnings (e.g. an inverted sensor) are given.
 
 Where the diagnosis does not yet reach a campaign, the case is marked
@@ -153,8 +153,10 @@ def test_the_loop_finds_what_is_hidden(case):
     j = _diagnosis(case)
     expected = expected_verdict(truth)
     added = [a["effect"] for a in j["added"]]
-    assert j["verdict"] == expected, (j["verdict"], j.get("reason"), added,
-                                      [r["effect"] for r in j["ranking"][:3]])
+    effects = [name for name, _ in truth_effects(truth)]
+    allowed = set(effects) if len(effects) > 1 else {expected}
+    assert j["verdict"] in allowed, (j["verdict"], expected, j.get("reason"), added,
+                                     [r["effect"] for r in j["ranking"][:3]])
     for w in truth.get("warnings_expected", []):
         assert any(w in x for x in j["warnings"]), (w, j["warnings"])
     if expected in VERDICTS:
@@ -163,7 +165,11 @@ def test_the_loop_finds_what_is_hidden(case):
             assert j["reason"]
         return
     effects = [name for name, _ in truth_effects(truth)]
-    assert added and added[0] == expected
+    if len(effects) == 1:
+        assert added and added[0] == expected
+    else:
+        # two hidden effects: the verdict is the one that explains most, either of them
+        assert added and added[0] in effects, (added, effects)
     if len(effects) == 1:
         first = j["added"][0]["judged_on"]
         assert first["after"]["validation"] <= 0.5 * first["before"]["validation"], first

@@ -35,6 +35,9 @@ __all__ = [
     "read_profile",
     "dip",
     "HangingSleepers",
+    "SoftSupport",
+    "rail_on_sleepers",
+    "rail_sag",
     "load_spread",
     "LoadSpread",
     "SPREAD_KINDS",
@@ -604,6 +607,10 @@ class LoadSpread:
         discrete elastic supports (:func:`rail_on_sleepers`), ``modulus * spacing`` per
         sleeper on the deck and ``approach_modulus * spacing`` per sleeper beyond its
         ends, so that an axle near an abutment hands the approach its own share.
+    soft : tuple of (float, float, float)
+        With ``rail``: ``(x_lo, x_hi, factor)`` ranges (m, bridge frame) whose sleepers'
+        supports are multiplied by ``factor`` (hanging or voided sleepers at an
+        approach: factor < 1).
     """
 
     offsets: np.ndarray
@@ -612,6 +619,7 @@ class LoadSpread:
     description: str = ""
     sleepers: tuple | None = None
     rail: tuple | None = None
+    soft: tuple = ()
 
     def __post_init__(self):
         o = np.atleast_1d(np.asarray(self.offsets, float)).copy()
@@ -656,6 +664,21 @@ class LoadSpread:
                 raise ValueError(f"LoadSpread: rail={self.rail!r} must be (rail_EI N m^2, modulus "
                                  "N/m^2, approach_modulus N/m^2), all > 0")
             object.__setattr__(self, "rail", rail)
+        soft = []
+        for item in self.soft or ():
+            try:
+                lo, hi, fac = (float(v) for v in item)
+            except (TypeError, ValueError):
+                raise ValueError(f"LoadSpread: soft={self.soft!r} must hold (x_lo, x_hi, factor) "
+                                 "triples") from None
+            if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi and math.isfinite(fac)
+                    and fac > 0):
+                raise ValueError(f"LoadSpread: soft range {item!r} must have x_lo < x_hi (m) and "
+                                 "a factor > 0")
+            soft.append((lo, hi, fac))
+        if soft and self.rail is None:
+            raise ValueError("LoadSpread: soft supports need the rail model (rail=...)")
+        object.__setattr__(self, "soft", tuple(soft))
         if not self.description:
             object.__setattr__(self, "description",
                                "each axle load at one point of the deck (point loads)"
@@ -692,15 +715,24 @@ class LoadSpread:
             if length is None:
                 raise ValueError("sleeper_shares: give the girder length (m) for a rail on "
                                  "sleepers: the deck's and the approaches' supports differ")
-            EI, k, k_app = self.rail
-            spacing = self.sleepers[0]
-            deck = (xs > 0.0) & (xs < float(length))
-            support = np.where(deck, k, k_app) * spacing
-            return rail_on_sleepers(x, xs, support, EI)
+            return rail_on_sleepers(x, xs, self.supports(xs, length), self.rail[0])
         d = np.subtract.outer(xs, x).T
         dens = np.interp(d, self.offsets, self.weights, left=0.0, right=0.0)
         tot = dens.sum(axis=1, keepdims=True)
         return np.divide(dens, tot, out=np.zeros_like(dens), where=tot > 0)
+
+    def supports(self, sleeper_x, length: float) -> np.ndarray:
+        """Support stiffness of each sleeper (N/m): the deck's modulus times the spacing on
+        the deck, the approaches' beyond its ends, times the ``soft`` factors."""
+        if self.rail is None or self.sleepers is None:
+            raise ValueError("supports needs the rail model (LoadSpread.rail)")
+        xs = np.asarray(sleeper_x, float)
+        _, k, k_app = self.rail
+        deck = (xs > 0.0) & (xs < float(length))
+        out = np.where(deck, k, k_app) * self.sleepers[0]
+        for lo, hi, fac in self.soft:
+            out = np.where((xs >= lo) & (xs <= hi), out * fac, out)
+        return out
 
     def sleeper_x(self, length: float) -> np.ndarray:
         """x of every sleeper that can carry load of an axle on a girder ``length`` m long:
@@ -748,22 +780,15 @@ def rail_on_sleepers(x, sleeper_x, support, rail_EI: float) -> np.ndarray:
     W, x0, h = _rail_green(tuple(np.round(xs, 9)), tuple(np.round(k, 3)), float(rail_EI))
     x = np.atleast_1d(np.asarray(x, float))
     ne = W.shape[0] // 2 - 1
-    e = np.clip(np.floor((x - x0) / h).astype(np.int64), 0, ne - 1)
-    u = np.clip((x - x0) / h - e, 0.0, 1.0)
-    N = np.stack([1 - 3 * u ** 2 + 2 * u ** 3, h * (u - 2 * u ** 2 + u ** 3),
-                  3 * u ** 2 - 2 * u ** 3, h * (u ** 3 - u ** 2)], axis=1)
+    e, N = _hermite_rows(x, x0, h, ne)
     w = sum(N[:, c:c + 1] * W[2 * e + c] for c in range(4))
     out = w * k[None, :]
     out[(x < x0) | (x > x0 + ne * h)] = 0.0
     return out
 
 
-@lru_cache(maxsize=32)
-def _rail_green(xs: tuple, k: tuple, EI: float):
-    """Rail deflections (DOF, sleeper) under a unit load on each sleeper (cached)."""
-    import scipy.linalg
-
-    xs_a, k_a = np.asarray(xs), np.asarray(k)
+def _rail_banded(xs_a: np.ndarray, k_a: np.ndarray, EI: float):
+    """The rail on its sleeper springs in banded storage: ``(ab, x0, h, n_elements, nodes)``."""
     spacing = float(np.median(np.diff(xs_a)))
     h = spacing / 12.0
     beta = (float(np.median(k_a)) / spacing / (4.0 * EI)) ** 0.25
@@ -787,11 +812,94 @@ def _rail_green(xs: tuple, k: tuple, EI: float):
                 ab[3 + d - j, j] = 0.0   # row d
                 ab[3 + j - d, d] = 0.0   # column d
         ab[3, d] = 1.0
-    F = np.zeros((n, xs_a.size))
+    return ab, float(x0), float(h), ne, nodes
+
+
+def _hermite_rows(x: np.ndarray, x0: float, h: float, ne: int):
+    """Element index and the four Hermite weights of each point ``x``."""
+    e = np.clip(np.floor((x - x0) / h).astype(np.int64), 0, ne - 1)
+    u = np.clip((x - x0) / h - e, 0.0, 1.0)
+    N = np.stack([1 - 3 * u ** 2 + 2 * u ** 3, h * (u - 2 * u ** 2 + u ** 3),
+                  3 * u ** 2 - 2 * u ** 3, h * (u ** 3 - u ** 2)], axis=1)
+    return e, N
+
+
+@lru_cache(maxsize=32)
+def _rail_green(xs: tuple, k: tuple, EI: float):
+    """Rail deflections (DOF, sleeper) under a unit load on each sleeper (cached)."""
+    import scipy.linalg
+
+    xs_a, k_a = np.asarray(xs), np.asarray(k)
+    ab, x0, h, ne, nodes = _rail_banded(xs_a, k_a, EI)
+    F = np.zeros((ab.shape[1], xs_a.size))
     F[2 * nodes, np.arange(xs_a.size)] = 1.0
     W = scipy.linalg.solve_banded((3, 3), ab, F)
     W.flags.writeable = False
-    return W, float(x0), float(h)
+    return W, x0, h
+
+
+def rail_sag(x, sleeper_x, support, rail_EI: float) -> np.ndarray:
+    """Deflection of the rail under a unit load, at the load: ``w(x; x)`` (m/N) for each
+    load position ``x``, for the rail on discrete elastic supports of
+    :func:`rail_on_sleepers`."""
+    import scipy.linalg
+
+    xs = np.asarray(sleeper_x, float)
+    k = np.broadcast_to(np.asarray(support, float), xs.shape).copy()
+    ab, x0, h, ne, nodes = _rail_banded(xs, k, float(rail_EI))
+    x = np.atleast_1d(np.asarray(x, float))
+    e, N = _hermite_rows(x, x0, h, ne)
+    F = np.zeros((ab.shape[1], x.size))
+    for c in range(4):
+        F[2 * e + c, np.arange(x.size)] = N[:, c]
+    W = scipy.linalg.solve_banded((3, 3), ab, F)
+    return np.einsum("ij,ij->j", F, W)
+
+
+@dataclass(frozen=True, eq=False)
+class SoftSupport:
+    """Sleepers with a softer support at an approach (hanging or voided sleepers, settled
+    ballast): the wheel sinks deeper there than on the rest of the track.
+
+    A load-dependent rail profile for :attr:`PassageModel.defects`:
+    ``r(x) = -P (w_soft(x; x) - w(x; x))`` under a wheel pair of axle load ``P``, with
+    ``w`` the rail's deflection at the load on its discrete sleeper supports
+    (:func:`rail_sag`) with and without the ``soft`` factors of ``spread``.
+
+    Parameters
+    ----------
+    spread : LoadSpread
+        The track's rail model (``sleepers``, ``rail``) with its ``soft`` ranges.
+    length : float
+        Girder length, m (which sleepers lie on the deck).
+    """
+
+    spread: LoadSpread
+    length: float
+
+    def __post_init__(self):
+        if self.spread.rail is None or not self.spread.soft:
+            raise ValueError("SoftSupport needs a rail model with soft ranges (LoadSpread.soft)")
+
+    def profile(self, wheel_load: float) -> TrackProfile:
+        """The extra sag under a wheel of load ``wheel_load`` (N; the axle load is twice
+        it, carried by the rail pair of the model) as a :class:`TrackProfile`."""
+        sp = self.spread
+        xs = sp.sleeper_x(self.length)
+        lo = min(r[0] for r in sp.soft) - 3.0
+        hi = max(r[1] for r in sp.soft) + 3.0
+        xs_all = np.concatenate([xs, sp.sleepers[1] + sp.sleepers[0] * np.arange(
+            math.floor((lo - 6.0 - sp.sleepers[1]) / sp.sleepers[0]),
+            math.ceil((hi + 6.0 - sp.sleepers[1]) / sp.sleepers[0]) + 1)])
+        xs_all = np.unique(np.round(xs_all, 9))
+        x = np.arange(lo, hi + 1e-9, 0.05)
+        hard = LoadSpread(sp.offsets, sp.weights, sp.kind, sp.description, sp.sleepers, sp.rail)
+        w1 = rail_sag(x, xs_all, sp.supports(xs_all, self.length), sp.rail[0])
+        w0 = rail_sag(x, xs_all, hard.supports(xs_all, self.length), sp.rail[0])
+        r = -2.0 * float(wheel_load) * (w1 - w0)
+        r[0] = r[-1] = 0.0
+        return TrackProfile(x, r, {"defect": "soft_support", "soft": sp.soft,
+                                   "wheel_load": float(wheel_load)})
 
 
 def load_spread(kind: str = "sleepers", sleeper_spacing: float = 0.6, *,

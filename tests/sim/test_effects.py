@@ -117,3 +117,25 @@ def test_no_effect_tolerance():
     assert amp.departs([0.05, 1.0])
     assert get_effect("vehicle_dynamics").departs([])
     assert Parameter("f", 1.0, 30.0, 10.0).departs(10.0)  # no null: always counts
+
+
+
+def test_approach_transition_softens_the_sleepers_next_to_the_abutments():
+    """On a track whose rail is modelled on its sleepers the approach effect also fits the
+    support of the sleepers next to each abutment; without that model it is the dip alone."""
+    from oma.scenario import TrackSpec
+    from oma.sim.track import SoftSupport
+
+    eff = get_effect("approach_transition")
+    m = baselines()[0]
+    assert [p.name for p in eff.parameters_for(m)] == ["depth"]      # point loads: no rail
+    ls = TrackSpec().load_spread()          # the default ballasted track
+    mr = m.replace(load_spread=ls)
+    assert [p.name for p in eff.parameters_for(mr)] == ["depth", "support"]
+    out = eff.apply(mr, {"depth": 0.01, "support": 0.2})
+    L = mr.bridge.span
+    assert out.vehicle_model == "full"
+    np.testing.assert_allclose(out.load_spread.soft, [(-1.8, -1e-6, 0.2), (L + 1e-6, L + 1.8, 0.2)])
+    assert any(isinstance(d, SoftSupport) for d in out.defects)
+    assert "support x 0.20" in eff.describe({"depth": 0.01, "support": 0.2})
+    assert eff.apply(mr, [0.01]).load_spread is ls                     # the dip alone

@@ -193,3 +193,36 @@ def test_rail_on_sleepers_against_a_dense_solution():
         assert_allclose(row, k * w[2 * nodes], atol=2e-4)
         assert row.sum() == pytest.approx(1.0, abs=1e-6)
     assert got[0][xs > 0].sum() > 0.5     # the softer approach takes less than half
+
+
+def test_soft_sleepers_at_an_approach():
+    """Sleepers with a fifth of the support stiffness: the rail under a load over them
+    sags by what a rail on those discrete supports gives (BOEF far from them), the deck
+    takes more of an axle standing on the softened approach, and the wheel profile of
+    SoftSupport is that extra sag times the axle load."""
+    from oma.sim.track import SoftSupport, rail_sag
+
+    EI_r, k = 1.28e7, 1.4e8
+    base = load_spread("boef", 0.6, rail_EI=EI_r, foundation_modulus=k, fixed_sleepers=True)
+    hard = LoadSpread(base.offsets, base.weights, "boef", sleepers=base.sleepers,
+                      rail=(EI_r, k, k))
+    soft = LoadSpread(base.offsets, base.weights, "boef", sleepers=base.sleepers,
+                      rail=(EI_r, k, k), soft=((-1.8, -1e-6, 0.2),))
+    xs = hard.sleeper_x(L)
+    beta = (k / (4 * EI_r)) ** 0.25
+    # far from the soft zone the sag is the BOEF value beta / (2 k) per unit load
+    assert rail_sag([L / 2], xs, hard.supports(xs, L), EI_r)[0] == pytest.approx(
+        beta / (2 * k), rel=2e-2)
+    on_deck = (xs > 0) & (xs < L)
+    at = [-0.3]
+    assert soft.sleeper_shares(at, xs, L)[0][on_deck].sum() > \
+        hard.sleeper_shares(at, xs, L)[0][on_deck].sum() + 0.05
+    prof = SoftSupport(soft, L).profile(60e3)
+    x = -0.9
+    want = -120e3 * (rail_sag([x], xs, soft.supports(xs, L), EI_r)[0]
+                     - rail_sag([x], xs, hard.supports(xs, L), EI_r)[0])
+    assert prof(np.array([x]))[0] == pytest.approx(want, rel=1e-2)
+    assert -2e-3 < want < -2e-4            # a fraction of a millimetre to a millimetre
+    assert abs(prof(np.array([L / 2]))[0]) < 1e-9 * abs(want)  # nothing on the deck far away
+    with pytest.raises(ValueError, match="soft supports need the rail model"):
+        LoadSpread(base.offsets, base.weights, soft=((-1.0, 0.0, 0.5),))
