@@ -190,12 +190,6 @@ def main(argv=None) -> int:
               f"{r['steady_rate'] / serial:.2f}x | {r['cpu_per_record']:.3f} | "
               f"{r['cpu_all_per_record']:.3f} | {r['startup_s']:.1f} | {r['wall_s']:.1f} | "
               f"{r['driver_rss_mb']:.0f} | {r['worker_rss_mb']:.0f} |")
-    est = 2 * serial_all / rows[1]["cpu_all_per_record"]
-    print()
-    print(f"2 workers on 2 otherwise idle cores, from the CPU times (all processes): "
-          f"{est:.2f}x the serial loop (2 x {serial_all:.3f} / "
-          f"{rows[1]['cpu_all_per_record']:.3f}); the wall-clock ratio above is what the "
-          "machine gave at its load")
     eff = rows[1]["steady_rate"] / (2 * serial)
     overhead = rows[0]["cpu_all_per_record"] / serial_all
     n_rec = 8760 * 100
