@@ -17,7 +17,9 @@ scheduler and nannies plus the worker processes, between the first and the
 last record done).  The projection scales the measured CPU cost of one
 10-minute record of 50 sensors (times the measured all-process Dask overhead
 per record on 1 worker) to a year of hourly records on 100 bridges on N
-workers of one core each.
+workers of one core each.  A paired run identifies the same records
+alternately in the loop process and in one Dask worker, record by record, so
+that both CPU times per record are taken under the same load.
 """
 
 from __future__ import annotations
@@ -107,6 +109,31 @@ def _run_driver(folder, n, workers, out):
     return json.loads(r.stdout.strip().splitlines()[-1])
 
 
+def paired(args) -> int:
+    """CPU time of the same records identified alternately in this process and in
+    one warmed Dask worker, record by record (so both see the same load); prints JSON."""
+    import numpy as np
+
+    from oma.monitor import dask_client, identify_record
+    from oma.monitor.execute import warm_workers
+
+    opts = {"orders": range(*ORDERS)}
+    paths = [str(p) for p in sorted(Path(args.folder).glob("*.csv.gz"))[: args.n]]
+    identify_record(paths[0], "ssi-cov", opts)
+    here, there = [], []
+    with dask_client(None, 1) as client, warm_workers(client, "ssi-cov", opts):
+        for p in paths:
+            here.append(identify_record(p, "ssi-cov", opts)["cpu_seconds"])
+            fut = client.submit(identify_record, p, "ssi-cov", opts, pure=False)
+            there.append(fut.result()["cpu_seconds"])
+    ratio = np.asarray(there) / np.asarray(here)
+    print(json.dumps({"n": len(paths), "loop": float(np.mean(here)),
+                      "worker": float(np.mean(there)), "median_ratio": float(np.median(ratio)),
+                      "q25": float(np.quantile(ratio, 0.25)),
+                      "q75": float(np.quantile(ratio, 0.75))}))
+    return 0
+
+
 def _big_record_cost(gen, tmp: Path) -> tuple[float, float]:
     """Seconds and peak MB to identify one 10-minute record of 50 sensors at 50 Hz."""
     import numpy as np
@@ -137,6 +164,7 @@ def main(argv=None) -> int:
     p.add_argument("--records", type=int, default=64, help="records in the campaign (default 64)")
     p.add_argument("--duration", type=float, default=150.0, help="record length, s (default 150)")
     p.add_argument("--driver", action="store_true", help=argparse.SUPPRESS)
+    p.add_argument("--paired", action="store_true", help=argparse.SUPPRESS)
     p.add_argument("--folder", help=argparse.SUPPRESS)
     p.add_argument("--n", type=int, help=argparse.SUPPRESS)
     p.add_argument("--workers", type=int, help=argparse.SUPPRESS)
@@ -144,6 +172,8 @@ def main(argv=None) -> int:
     a = p.parse_args(argv)
     if a.driver:
         return driver(a)
+    if a.paired:
+        return paired(a)
     from oma.monitor import identify_record
 
     gen = _generator()
@@ -172,6 +202,11 @@ def main(argv=None) -> int:
             rows.append(r)
             print(f"dask {w} worker(s): {r['steady_rate']:.2f} records/s", flush=True)
         quarter = _run_driver(camp, max(16, len(paths) // 4), 2, tmp / "outq")
+        r = subprocess.run([sys.executable, __file__, "--paired", "--folder", str(camp), "--n",
+                            str(min(24, len(paths)))], capture_output=True, text=True)
+        if r.returncode:
+            raise RuntimeError(f"paired run failed:\n{r.stderr[-3000:]}")
+        pair = json.loads(r.stdout.strip().splitlines()[-1])
         big_s, big_cpu, big_mb = _big_record_cost(gen, tmp)
         load1 = os.getloadavg()[0]
     print()
@@ -190,6 +225,11 @@ def main(argv=None) -> int:
               f"{r['steady_rate'] / serial:.2f}x | {r['cpu_per_record']:.3f} | "
               f"{r['cpu_all_per_record']:.3f} | {r['startup_s']:.1f} | {r['wall_s']:.1f} | "
               f"{r['driver_rss_mb']:.0f} | {r['worker_rss_mb']:.0f} |")
+    print()
+    print(f"the same {pair['n']} records identified alternately in the loop process and in one "
+          f"Dask worker: {pair['loop']:.3f} and {pair['worker']:.3f} CPU s per record, "
+          f"worker / loop median {pair['median_ratio']:.2f} (quartiles {pair['q25']:.2f}-"
+          f"{pair['q75']:.2f})")
     eff = rows[1]["steady_rate"] / (2 * serial)
     overhead = rows[0]["cpu_all_per_record"] / serial_all
     n_rec = 8760 * 100
