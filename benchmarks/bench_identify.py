@@ -678,34 +678,35 @@ def grid_table(jsonl_paths, out_md=None, *, timeout=300.0, warm_limit=60.0):
                          _fmt(warm and warm["wall"]), _fmt(warm and warm.get("cpu")),
                          f"{peak:.0f}", f"{100 * e_f:.3f}", f"{100 * e_z:.1f}", str(missed),
                          spurious, "", ""]
-                best[tool] = (first["wall"], warm["wall"] if warm else None, missed,
-                              int(spurious))
+                best[tool] = (first["wall"], warm["wall"] if warm else None,
+                              first.get("cpu"), warm.get("cpu") if warm else None)
             cells[9] = "" if r.get("load") is None else f"{r['load']:.1f}"
             cells[10] = "; ".join(note)
             out.append("| " + " | ".join([str(n_ch), str(mins), str(order), tool] + cells)
                        + " |")
         if "oma" in best:
             peers = {t: v for t, v in best.items() if t != "oma"}
-            o_first, o_warm = best["oma"][0], best["oma"][1]
-            if peers:
-                tf, vf = min(peers.items(), key=lambda kv: kv[1][0])
-                warm_peers = {t: v[1] for t, v in peers.items() if v[1] is not None}
-                sw = ""
-                if warm_peers and o_warm:
-                    tw, vw = min(warm_peers.items(), key=lambda kv: kv[1])
-                    sw = f"{vw / o_warm:.1f}x ({tw})"
-                summary.append(f"| {n_ch} | {mins} | {order} | {vf[0] / o_first:.1f}x ({tf}) | "
-                               f"{sw or 'n/a (no peer warm call)'} | "
-                               f"{len(peers)}/{len(GRID_TOOLS) - 1} |")
-            else:
-                summary.append(f"| {n_ch} | {mins} | {order} | every peer timed out "
-                               f"(>{timeout:.0f} s) | | 0/{len(GRID_TOOLS) - 1} |")
+            ours = best["oma"]
+            cells = []
+            for k in range(4):     # first wall, warm wall, first CPU, warm CPU
+                have = {t: v[k] for t, v in peers.items() if v[k] is not None}
+                if not have or ours[k] is None:
+                    cells.append("n/a")
+                    continue
+                t_best = min(have, key=have.get)
+                cells.append(f"{have[t_best] / ours[k]:.1f}x ({t_best})")
+            summary.append(f"| {n_ch} | {mins} | {order} | " + " | ".join(
+                [cells[0], cells[2], cells[1], cells[3]])
+                + f" | {len(peers)}/{len(GRID_TOOLS) - 1} |")
     text = "\n".join(out) + "\n"
     if summary:
-        text += ("\noma's speed-up over the fastest peer that finished (first call: fresh "
-                 "process, import included; warm: second call)\n\n"
-                 "| channels | minutes | max order | first call | warm call | peers finished |\n"
-                 "|---|---|---|---|---|---|\n" + "\n".join(summary) + "\n")
+        text += ("\noma's speed-up over the fastest peer that finished, in wall time and in "
+                 "CPU time (user + sys; less sensitive to the load of the shared machine; n/a "
+                 "where a run has no CPU time or no peer made a warm call).  First call: fresh "
+                 "process, import included; warm: second call in the same process.\n\n"
+                 "| channels | minutes | max order | first (wall) | first (CPU) | warm (wall) "
+                 "| warm (CPU) | peers finished |\n"
+                 "|---|---|---|---|---|---|---|---|\n" + "\n".join(summary) + "\n")
     if out_md is not None:
         Path(out_md).write_text(_grid_header(timeout, warm_limit, None) + text)
     return text
