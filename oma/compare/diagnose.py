@@ -80,10 +80,9 @@ class DiagnoseOptions:
         The calibrated baseline "matches within the noise" when its validation nMAE is
         at most ``none_factor`` x noise floor + ``none_margin``.  The margin (default
         0.2) is the model-form error a modal baseline keeps against a real structure:
-        with the structure's own modes and the track's load spread, a modal model misses
-        a finite-element train-track-bridge simulation without any hidden effect by nMAE
-        0.13-0.25 (larger at low speed, where the rail on discrete sleepers smooths each
-        axle's entry more than a spread kernel does).
+        with the identified modes and the rail on its sleepers, a modal model misses a
+        finite-element train-track-bridge simulation without any hidden effect by nMAE
+        0.10-0.16 (0.08-0.11 with the structure's exact modes).
     compare_options : mapping or None
         Extra keywords of :func:`oma.compare.compare`.
     """
