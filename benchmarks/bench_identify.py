@@ -627,10 +627,11 @@ def _fmt(v, spec="{:.2f}"):
     return "" if v is None else spec.format(v)
 
 
-def grid_table(jsonl_paths, out_md=None, *, timeout=300.0, warm_limit=60.0):
+def grid_table(jsonl_paths, out_md=None, *, timeout=300.0, warm_limit=60.0, notes=None):
     """The grid table from the JSON lines of one or more ``--grid`` runs (later lines for
     the same point and tool replace earlier ones), with oma's speed-up over the fastest
-    peer at each point; written to ``out_md`` when given, and returned."""
+    peer at each point, and the text of ``notes`` (a file) after it; written to
+    ``out_md`` when given (with the merged runs as JSON lines beside it), and returned."""
     import json
 
     recs = {}
@@ -707,15 +708,21 @@ def grid_table(jsonl_paths, out_md=None, *, timeout=300.0, warm_limit=60.0):
                  "| channels | minutes | max order | first (wall) | first (CPU) | warm (wall) "
                  "| warm (CPU) | peers finished |\n"
                  "|---|---|---|---|---|---|---|---|\n" + "\n".join(summary) + "\n")
+    if notes:
+        text += "\n" + Path(notes).read_text()
     if out_md is not None:
         Path(out_md).write_text(_grid_header(timeout, warm_limit, None) + text)
+        merged = Path(out_md).with_suffix(".jsonl")
+        if merged.resolve() not in [Path(q).resolve() for q in jsonl_paths]:
+            merged.write_text("".join(json.dumps(r) + "\n" for r in recs.values()))
     return text
 
 
 def _grid_header(timeout, warm_limit, f_true_all):
     f12 = np.round(system(12)[0], 1).tolist()
     return (f"# SSI-cov with automatic mode selection: oma and its peers\n\n"
-            f"machine: {machine()}\n\n"
+            f"machine: {machine().rsplit(', load average', 1)[0]} (the load of each run is in "
+            f"its row)\n\n"
             f"Simulated deck (7 modes {f12} Hz, damping 0.8-2 %), sensors half along "
             f"each edge, white-noise loads, SNR 10, 256 Hz; model orders 2, 4, ..., max for "
             f"every tool, {GRID_BLOCK_ROWS} block rows (more when the orders need them). "
@@ -766,11 +773,13 @@ def main(argv=None):
     p.add_argument("--table", nargs="+", default=None, metavar="RUN.jsonl",
                    help="only rebuild the grid table from the JSON lines of --grid runs "
                         "(later runs replace earlier rows of the same tool and point)")
+    p.add_argument("--notes", default=None, metavar="FILE",
+                   help="--table: a text appended after the table")
     args = p.parse_args(argv)
     if args.table:
         Path(args.out_md).parent.mkdir(parents=True, exist_ok=True)
         print(grid_table(args.table, args.out_md, timeout=args.timeout,
-                         warm_limit=args.warm_limit))
+                         warm_limit=args.warm_limit, notes=args.notes))
         return
     if args.grid:
         Path(args.out_md).parent.mkdir(parents=True, exist_ok=True)
