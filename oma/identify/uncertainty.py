@@ -28,7 +28,8 @@ import numpy as np
 
 from ..core import ModalSet, Record
 from ..signal._kernels import block_hankel_from_lags
-from ..signal.correlation import correlation, resolve_ref_channels
+from .._validation import check_finite
+from ..signal.correlation import lagged_sums, resolve_ref_channels
 from ._blas import single_blas_thread
 from .ssi import _leading_svd
 
@@ -52,15 +53,18 @@ def jackknife_std(x: np.ndarray) -> np.ndarray:
     return out
 
 def _segment_sums(y: np.ndarray, rows: np.ndarray, max_lag: int, k: int):
-    """Lagged-product sums and pair counts of each of k segments."""
+    """Lagged-product sums (each segment's mean removed) and pair counts of k segments.
+
+    The sums of :func:`oma.signal.correlation` on each segment, taken straight
+    from the array (no Record per segment: building one costs a third of the
+    segment's correlation on a long record).
+    """
     n = y.shape[1]
     edges = np.linspace(0, n, k + 1).astype(int)
     sums, counts = [], []
     for a, b in zip(edges[:-1], edges[1:]):
-        seg = Record(y[:, a:b], fs=1.0)
-        c = correlation(seg, max_lag=max_lag, ref_channels=rows.tolist(), estimator="biased")
         m = b - a
-        sums.append(c.values * m)
+        sums.append(lagged_sums(y[:, a:b], rows, max_lag))
         counts.append(m - np.arange(max_lag + 1))
     return np.array(sums), np.array(counts, dtype=float)
 
@@ -106,8 +110,11 @@ def jackknife_modes(record: Record, modes: ModalSet, *, n_block_rows: int, ref_c
     if k < 4 or modes.n_modes == 0:
         return None
     rows = resolve_ref_channels(record.channels, ref_channels)
-    # each segment's mean is removed by its correlation (no demeaned copy of the record)
-    sums, counts = _segment_sums(np.asarray(record.data, dtype=float), rows, max_lag, k)
+    data = np.asarray(record.data, dtype=float)
+    if not np.isfinite(np.sum(data)):
+        check_finite(data, "record.data", fix="remove or interpolate the NaN samples first")
+    # each segment's mean is removed in its sums (no demeaned copy of the record)
+    sums, counts = _segment_sums(data, rows, max_lag, k)
     s_tot, c_tot = sums.sum(axis=0), counts.sum(axis=0)
     n_ch = record.n_channels
     rng = modes.meta.get("order_range") or []

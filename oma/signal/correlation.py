@@ -154,21 +154,37 @@ def correlation(record: Record, *, max_lag: int, ref_channels=None,
     check_finite(data, "record.data", fix="remove or interpolate the NaN samples first "
                  "(e.g. record.select(time=...) to cut them out)")
     rows = resolve_ref_channels(record.channels, ref_channels)
-    mean = data.mean(axis=1, keepdims=True)
-    if method == "auto":
-        method = "blocked" if n >= 8 * max(max_lag + 1, 256) else "direct"
-    if method == "blocked":       # the mean is removed in the padded copy (one copy, not two)
-        sums = _lagged_sums_blocked(data, rows, max_lag, mean=mean)
-    elif method == "direct":
-        y = data - mean
-        sums = _lagged_sums_direct(y, y[rows], max_lag)
-    else:
-        sums = _lagged_sums_fft(data - mean, rows, max_lag)
+    sums = lagged_sums(data, rows, max_lag, method)
     counts = n - np.arange(max_lag + 1) if estimator == "unbiased" else np.full(max_lag + 1, n)
     values = sums / counts[:, None, None]
     return Correlation(values, record.fs, record.channels,
                        tuple(record.channels[i] for i in rows), n, record.positions,
                        record.directions, {"estimator": estimator})
+
+
+def lagged_sums(data: np.ndarray, rows: np.ndarray, max_lag: int,
+                method: str = "auto") -> np.ndarray:
+    """``sum_t y[:, t + k] y[rows, t]^T`` for k = 0 .. max_lag, y = data minus each row's mean.
+
+    The sums behind :func:`correlation` (which divides them by the pair
+    counts), for callers that hold plain arrays (e.g. the segments of a
+    record); no checks: ``data`` is a finite float64 array (n_channels,
+    n_samples) with ``n_samples > max_lag``, ``rows`` an int array.
+
+    Returns
+    -------
+    ndarray, shape (max_lag + 1, n_channels, rows.size)
+    """
+    n = data.shape[1]
+    mean = data.mean(axis=1, keepdims=True)
+    if method == "auto":
+        method = "blocked" if n >= 8 * max(max_lag + 1, 256) else "direct"
+    if method == "blocked":       # the mean is removed in the padded copy (one copy, not two)
+        return _lagged_sums_blocked(data, rows, max_lag, mean=mean)
+    if method == "direct":
+        y = data - mean
+        return _lagged_sums_direct(y, y[rows], max_lag)
+    return _lagged_sums_fft(data - mean, rows, max_lag)
 
 
 def _lagged_sums_direct(y: np.ndarray, yr: np.ndarray, max_lag: int) -> np.ndarray:
