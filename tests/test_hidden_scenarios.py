@@ -35,27 +35,7 @@ CASES = sorted(p.parent.name for p in HIDDEN.glob("*/scenario.toml")
 VERDICTS = {"none", "unexplained", "not_diagnosed"}
 
 #: campaigns the diagnosis does not reach yet: case -> what was measured
-KNOWN_MISSES: dict[str, str] = {
-    'approach_and_damping_en57': (
-        "measured on the FE campaign: verdict amplitude_dependent_damping (expected "
-        "approach_transition); added ['amplitude_dependent_damping']; calibrated baseline "
-        "nMAE per passage 1: 1.47, 2: 1.89, 3: 0.78"),
-    'axle_load_scale': (
-        "measured on the FE campaign: validation nmae 0.207 -> 0.146 (not half); added "
-        "['axle_load_scale']; calibrated baseline nMAE per passage 1: 0.19, 2: 0.21, 3: 0.20"),
-    'en57_vehicle_dynamics': (
-        "measured on the FE campaign: validation nmae 0.304 -> 0.165 (not half); added "
-        "['vehicle_dynamics']; calibrated baseline nMAE per passage 1: 0.27, 2: 0.36, 3: 0.25"),
-    'missing_mode': (
-        "measured on the FE campaign: verdict unexplained (expected missing_mode); calibrated"
-        " baseline nMAE per passage 1: 0.59, 2: 0.55, 3: 0.70"),
-    'traffic_stiffness_and_axle_load': (
-        "measured on the FE campaign: axle_load_scale not added; added ['traffic_stiffness'];"
-        " calibrated baseline nMAE per passage 1: 0.91, 2: 0.83, 3: 1.06"),
-    'two_span_control': (
-        "measured on the FE campaign: verdict unexplained (expected none); calibrated "
-        "baseline nMAE per passage 1: 0.39, 2: 0.43, 3: 0.31"),
-}
+KNOWN_MISSES: dict[str, str] = {}
 
 
 def _truth(case: str) -> dict:
