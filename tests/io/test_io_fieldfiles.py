@@ -311,3 +311,18 @@ def test_guessed_time_column_that_breaks_later_says_how_to_undo(tmp_path):
                                         r"values increase uniformly; pass time_column=False"):
         read(p)
     assert read(p, time_column=False, fs=100.0).channels == ("pos", "A1")
+
+
+def test_oma_info_reads_a_headerless_export_whose_rate_comment_has_no_unit(tmp_path, capsys):
+    """'# ... sampled at 1024' without 'Hz', no header row, the time first: `oma info` shows
+    1024 Hz and two channels, the time ramp not among them."""
+    from oma.cli import main
+
+    text, _, _ = _ni_export()
+    text = text.replace("# Data sampled at 1024 Hz\n", "# data sampled at 1024\n")
+    p = _write(tmp_path, text, "export.txt")
+    assert main(["info", str(p)]) == 0
+    out = capsys.readouterr().out
+    assert "1024" in out and "ch0" in out and "ch1" in out
+    rec = read(p)
+    assert rec.fs == pytest.approx(1024.0) and rec.channels == ("ch0", "ch1")
