@@ -154,7 +154,22 @@ def _stream(args, orders, freq_range, freqs, refs, progress):
                  if "channels" in attrs else [f"ch{i}" for i in range(n_ch)])
         positions = np.asarray(attrs["positions"]) if "positions" in attrs else None
         n_refs = resolve_ref_channels(names, refs).size
-        max_lag, i = lags_needed(args.method, orders, n_ch, n_refs, args.block_rows)
+        f_low = None
+        if args.block_rows is None:
+            # the block rows from the record, as for a record in memory: the lowest
+            # frequency of interest from a first chunk (a few minutes)
+            from ..core import Record
+            from ..identify.settings import lowest_frequency_of_interest
+
+            m = min(n, max(int(min(args.chunk_seconds, 600.0) * fs), 256))
+            first = np.asarray(ds[:m] if transposed else ds[:, :m], dtype=np.float64)
+            try:
+                f_low = lowest_frequency_of_interest(
+                    Record(first.T if transposed else first, fs, channels=names), freq_range)
+            except ValueError:
+                f_low = None
+        max_lag, i = lags_needed(args.method, orders, n_ch, n_refs, args.block_rows,
+                                 fs=fs, f_low=f_low, n_samples=n)
         step = max(int(args.chunk_seconds * fs), 2 * max_lag)
         n_chunks = -(-n // step)
 
