@@ -37,7 +37,7 @@ def matches_within_noise(error: float, noise_floor: float, *, factor: float = 1.
                          margin: float = 0.2) -> bool:
     """True when an nMAE is what a perfect model would keep because of the noise:
     ``error <= factor * noise_floor + margin`` (the margin covers the identification
-    uncertainty of the modes and the model-form error of a modal model, nMAE 0.13-0.25
+    uncertainty of the modes and the model-form error of a modal model, nMAE 0.10-0.16
     against a finite-element simulation with nothing hidden; a missing noise floor
     counts as 0)."""
     fl = noise_floor if math.isfinite(noise_floor) else 0.0
