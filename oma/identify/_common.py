@@ -144,11 +144,15 @@ def feasible_orders(orders: np.ndarray, n_rows: int, n_cols: int, s: np.ndarray,
 
 
 def progress_printer(label: str) -> Callable[[int, int], None]:
-    """A progress callback writing ``label: done/total`` to stderr."""
+    """A progress callback writing ``label: done/total`` to stderr (updated in place on a
+    terminal; only the final line into a file or a pipe)."""
     state = {"last": -1}
+    tty = bool(getattr(sys.stderr, "isatty", lambda: False)())
 
     def report(done: int, total: int) -> None:
         pct = int(100 * done / max(total, 1))
+        if not tty and done != total:
+            return
         if pct // 10 != state["last"] // 10 or done == total:
             state["last"] = pct
             sys.stderr.write(f"\r{label}: {done}/{total} orders ({pct} %)")
