@@ -19,7 +19,7 @@ LoadSpread            that distribution as a value (offsets, weights, descriptio
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from pathlib import Path
 
@@ -885,21 +885,33 @@ class SoftSupport:
         """The extra sag under a wheel of load ``wheel_load`` (N; the axle load is twice
         it, carried by the rail pair of the model) as a :class:`TrackProfile`."""
         sp = self.spread
-        xs = sp.sleeper_x(self.length)
-        lo = min(r[0] for r in sp.soft) - 3.0
-        hi = max(r[1] for r in sp.soft) + 3.0
-        xs_all = np.concatenate([xs, sp.sleepers[1] + sp.sleepers[0] * np.arange(
-            math.floor((lo - 6.0 - sp.sleepers[1]) / sp.sleepers[0]),
-            math.ceil((hi + 6.0 - sp.sleepers[1]) / sp.sleepers[0]) + 1)])
-        xs_all = np.unique(np.round(xs_all, 9))
-        x = np.arange(lo, hi + 1e-9, 0.05)
-        hard = LoadSpread(sp.offsets, sp.weights, sp.kind, sp.description, sp.sleepers, sp.rail)
-        w1 = rail_sag(x, xs_all, sp.supports(xs_all, self.length), sp.rail[0])
-        w0 = rail_sag(x, xs_all, hard.supports(xs_all, self.length), sp.rail[0])
-        r = -2.0 * float(wheel_load) * (w1 - w0)
+        x, sag = _soft_sag(sp.offsets.tobytes(), sp.weights.tobytes(), sp.sleepers, sp.rail,
+                           sp.soft, float(self.length))
+        r = -2.0 * float(wheel_load) * sag
         r[0] = r[-1] = 0.0
         return TrackProfile(x, r, {"defect": "soft_support", "soft": sp.soft,
                                    "wheel_load": float(wheel_load)})
+
+
+@lru_cache(maxsize=64)
+def _soft_sag(offsets: bytes, weights: bytes, sleepers: tuple, rail: tuple, soft: tuple,
+              length: float):
+    """``(x, w_soft(x; x) - w(x; x))`` per unit axle load around the soft ranges (cached: the
+    sag is linear in the load, so every axle of a train and every passage share it)."""
+    sp = LoadSpread(np.frombuffer(offsets), np.frombuffer(weights), "boef", "x",
+                    sleepers, rail, soft)
+    xs = sp.sleeper_x(length)
+    lo = min(r[0] for r in soft) - 3.0
+    hi = max(r[1] for r in soft) + 3.0
+    xs_all = np.concatenate([xs, sleepers[1] + sleepers[0] * np.arange(
+        math.floor((lo - 6.0 - sleepers[1]) / sleepers[0]),
+        math.ceil((hi + 6.0 - sleepers[1]) / sleepers[0]) + 1)])
+    xs_all = np.unique(np.round(xs_all, 9))
+    x = np.arange(lo, hi + 1e-9, 0.05)
+    w1 = rail_sag(x, xs_all, sp.supports(xs_all, length), rail[0])
+    w0 = rail_sag(x, xs_all, replace(sp, soft=()).supports(xs_all, length), rail[0])
+    x.flags.writeable = False
+    return x, w1 - w0
 
 
 def load_spread(kind: str = "sleepers", sleeper_spacing: float = 0.6, *,
