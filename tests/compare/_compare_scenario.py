@@ -33,10 +33,11 @@ def baselines():
             PassageModel(b, tr, 31.0, t_entry=1.2, track_y=-0.7, direction="x+")]
 
 
-def measured(models, *, noise=0.003, seed=0, duration=8.0):
+def measured(models, *, noise=0.003, seed=0, duration=8.0, fs=FS, sensors=SENSORS):
+    """Simulated passages with seeded white measurement noise (``noise`` m/s^2 std)."""
     rng = np.random.default_rng(seed)
     out = []
     for m in models:
-        rec = simulate(m, fs=FS, duration=duration, sensors=SENSORS).record
+        rec = simulate(m, fs=fs, duration=duration, sensors=sensors).record
         out.append(rec.with_data(rec.data + noise * rng.standard_normal(rec.data.shape)))
     return out

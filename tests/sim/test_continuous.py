@@ -145,6 +145,18 @@ def test_parked_load_on_a_two_span_girder_gives_the_static_deflection():
     assert res.record.data[1, -1] == pytest.approx(m_sup * L ** 2 / (16 * EI), rel=2e-2)
 
 
+
+def _sensed(truth, seed):
+    """The modes of ``truth`` seen by sensors at x = 6, 9, 19.5 m on both deck lines, with
+    1 % noise on the shapes (seeded)."""
+    xs = np.array([6.0, 9.0, 19.5] * 2)
+    ys = np.array([-1.4] * 3 + [1.4] * 3)
+    rng = np.random.default_rng(seed)
+    S = truth.shape(xs, ys) + 0.01 * rng.standard_normal((6, truth.n_modes))
+    return ModalSet(truth.frequency_hz, truth.damping_ratio, S.astype(complex),
+                    [f"s{i}" for i in range(6)], np.column_stack([xs, ys, 0 * xs]), ["z"] * 6)
+
+
 def test_three_sensor_positions_keep_the_girders_own_shapes_bending_and_torsion():
     """Two spans 12 + 15 m, sensors at x = 6, 9, 19.5 m on both deck lines: with so few
     positions a minimum-curvature interpolant turns the higher modes into the smoothest
@@ -160,12 +172,7 @@ def test_three_sensor_positions_keep_the_girders_own_shapes_bending_and_torsion(
     for j, f in enumerate((8.7, 8.7 * math.sqrt(lam[1] / lam[0]))):
         truth = truth.with_mode(f, 0.02, coefficients=A[j], transverse=(0.0, 1 / 1.4),
                                 modal_mass=3e4)
-    xs = np.array([6.0, 9.0, 19.5] * 2)
-    ys = np.array([-1.4] * 3 + [1.4] * 3)
-    rng = np.random.default_rng(4)
-    S = truth.shape(xs, ys) + 0.01 * rng.standard_normal((6, truth.n_modes))
-    ms = ModalSet(truth.frequency_hz, truth.damping_ratio, S.astype(complex),
-                  [f"s{i}" for i in range(6)], np.column_stack([xs, ys, 0 * xs]), ["z"] * 6)
+    ms = _sensed(truth, seed=4)
     with pytest.warns(UserWarning, match="3 distinct sensor position"):
         b = BridgeModel.from_modal_set(ms, 27.0, mass_per_length=1.2e4, spans=sp, continuous=True,
                                        decks=decks)
@@ -284,12 +291,7 @@ def test_torsion_of_a_two_line_girder_keeps_each_span_twisting_on_its_own():
     are nearly those of each span alone: the torsion basis under the tension fitted to the
     torsion frequencies keeps them (the pure-bending basis spreads them over both spans)."""
     truth = _two_line_girder()
-    xs = np.array([6.0, 9.0, 19.5] * 2)
-    ys = np.array([-1.4] * 3 + [1.4] * 3)
-    rng = np.random.default_rng(7)
-    S = truth.shape(xs, ys) + 0.01 * rng.standard_normal((6, truth.n_modes))
-    ms = ModalSet(truth.frequency_hz, truth.damping_ratio, S.astype(complex),
-                  [f"s{i}" for i in range(6)], np.column_stack([xs, ys, 0 * xs]), ["z"] * 6)
+    ms = _sensed(truth, seed=7)
     kw = dict(mass_per_length=1.2e4, spans=(12.0, 15.0), continuous=True,
               decks=(("A", -1.4), ("B", 1.4)))
     xq = np.linspace(0, 27, 271)

@@ -1,6 +1,9 @@
 """missing_mode: the line it reads from the free decay, the shape it picks, the mode it
 adds, and the diagnosis that recovers a mode oma.sim added to synthetic passages."""
 
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -11,6 +14,9 @@ from oma.sim.effects import get_effect
 from oma.sim.effects.missing_mode import (MissingMode, best_shape, shifted_mode_near,
                                          unexplained_peak)
 from oma.sim.vehicles import MovingForce, Train
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "compare"))
+from _compare_scenario import measured  # noqa: E402
 
 L = 15.0
 MASS = 12000.0
@@ -43,12 +49,7 @@ def _models(bridge):
 
 
 def _measured(models, seed, noise=0.004):
-    rng = np.random.default_rng(seed)
-    out = []
-    for m in models:
-        rec = simulate(m, fs=FS, duration=DURATION, sensors=SENSORS).record
-        out.append(rec.with_data(rec.data + noise * rng.standard_normal(rec.data.shape)))
-    return out
+    return measured(models, noise=noise, seed=seed, duration=DURATION, fs=FS, sensors=SENSORS)
 
 
 def _comparison(model, measured):
