@@ -84,6 +84,25 @@ def at_bound(params, values, *, rel: float = 0.01) -> list[str]:
     return out
 
 
+def _memoised(error_of: Callable):
+    """``(objective, cache)``: ``objective(z)`` is ``error_of(z)`` computed once per point of
+    the search space, :data:`BAD` where the simulator refuses the model (ValueError) or the
+    error is not finite."""
+    cache = {}
+
+    def objective(z):
+        key = tuple(np.round(z, 10))
+        if key not in cache:
+            try:
+                e = float(error_of(z))
+                cache[key] = e if math.isfinite(e) else BAD
+            except ValueError:
+                cache[key] = BAD
+        return cache[key]
+
+    return objective, cache
+
+
 def fit_effect(effect, params: Sequence, build: Callable, evaluate, names: Sequence[str], *,
                max_evaluations: int = 14, n_realisations: int = 1):
     """Minimise the effect's error, averaged over the passages ``names``.
@@ -116,28 +135,15 @@ def fit_effect(effect, params: Sequence, build: Callable, evaluate, names: Seque
     lo = np.array([_to_search(p, p.low) for p in params])
     hi = np.array([_to_search(p, p.high) for p in params])
     x0 = np.clip([_to_search(p, p.start) for p in params], lo, hi)
-    cache = {}
-
     def values(z):
         return [_from_search(p, v) for p, v in zip(params, z)]
 
-    def objective(z):
-        key = tuple(np.round(z, 10))
-        if key in cache:
-            return cache[key]
-        try:
-            errs = []
-            for n in names:
-                comps = [evaluate(build(n, e, values(z)), n, dtw=False)
-                         for e in realisations(effect, n_realisations)]
-                errs.append(effect_error(effect, comps))
-            e = float(np.mean(errs))
-            if not math.isfinite(e):
-                e = BAD
-        except ValueError:
-            e = BAD
-        cache[key] = e
-        return e
+    def error_of(z):
+        return np.mean([effect_error(effect, [evaluate(build(n, e, values(z)), n, dtw=False)
+                                              for e in realisations(effect, n_realisations)])
+                        for n in names])
+
+    objective, cache = _memoised(error_of)
 
     if len(params) == 1:
         best = [grid_then_brent(lambda z: objective([z]), x0[0], lo[0], hi[0],
@@ -289,7 +295,6 @@ def refine(effect, params, values, build: Callable, calibration: dict, skip, eva
         [math.log(calibration[f"{d}_scale"]) for d in dims]
     x0 = np.clip(np.array(x0, float), lo, hi)
     n_p = len(params)
-    cache = {}
 
     def unpack(z):
         vals = [_from_search(p, v) for p, v in zip(params, z[:n_p])]
@@ -298,17 +303,12 @@ def refine(effect, params, values, build: Callable, calibration: dict, skip, eva
             cal[f"{d}_scale"] = float(math.exp(v))
         return vals, cal
 
-    def objective(z):
-        key = tuple(np.round(z, 10))
-        if key not in cache:
-            vals, cal = unpack(z)
-            try:
-                e = float(np.mean([effect.error(evaluate(build(n, cal, vals), n, dtw=False))
-                                   for n in names]))
-                cache[key] = e if math.isfinite(e) else BAD
-            except ValueError:
-                cache[key] = BAD
-        return cache[key]
+    def error_of(z):
+        vals, cal = unpack(z)
+        return np.mean([effect.error(evaluate(build(n, cal, vals), n, dtw=False))
+                        for n in names])
+
+    objective, _ = _memoised(error_of)
 
     z, _ = coordinate_descent(objective, x0, np.array(lo), np.array(hi), rounds=2,
                               evaluations=max_evaluations)
@@ -355,7 +355,6 @@ def joint_refine(params: Sequence, values: Sequence, stack_params: Sequence,
     x0 = np.clip([_to_search(p, stack_values[i][p.name]) for i, p in flat]
                  + [_to_search(p, v) for p, v in zip(params, values)], lo, hi)
     n_s = len(flat)
-    cache = {}
 
     def unpack(z):
         sv = [dict(v) for v in stack_values]
@@ -363,17 +362,11 @@ def joint_refine(params: Sequence, values: Sequence, stack_params: Sequence,
             sv[i][p.name] = _from_search(p, v)
         return [_from_search(p, v) for p, v in zip(params, z[n_s:])], sv
 
-    def objective(z):
-        key = tuple(np.round(z, 10))
-        if key not in cache:
-            vals, sv = unpack(z)
-            try:
-                e = float(np.mean([error(evaluate(build(n, sv, vals), n, dtw=False))
-                                   for n in names]))
-                cache[key] = e if math.isfinite(e) else BAD
-            except ValueError:
-                cache[key] = BAD
-        return cache[key]
+    def error_of(z):
+        vals, sv = unpack(z)
+        return np.mean([error(evaluate(build(n, sv, vals), n, dtw=False)) for n in names])
+
+    objective, _ = _memoised(error_of)
 
     z, _ = coordinate_descent(objective, x0, lo, hi, rounds=2, evaluations=max_evaluations)
     vals, sv = unpack(z)

@@ -17,8 +17,7 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 
 from .fitting import (at_bound, calibrated, effect_error, fit_effect, joint_refine,
-                      pooled_spectral_log,
-                      realisations, refine)
+                      pooled_spectral_log, realisations, refine)
 from .result import CandidateResult, Step
 
 __all__ = ["Setting", "judged_error", "errors_of", "thresholds_for", "seed_from_evidence",
