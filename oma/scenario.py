@@ -680,24 +680,18 @@ def _parse_track(c: _Ctx, t) -> TrackSpec:
         depth = c.num(t["ballast_depth"], "track.ballast_depth", unit="m", nonneg=True)
         if depth > 2.0:
             raise c.err("track.ballast_depth", f"{depth:g} m is implausible (limit 2 m); give it in m")
-    for key in ("approach_modulus",):
-        if key in t:
-            if not (kind == "ballasted" and distribution == "rail"):
-                raise c.err(f"track.{key}", f"{key} belongs to a ballasted track with distribution "
-                                            f"= \"rail\"; kind = {kind!r}"
-                                            + (f" with distribution = {distribution!r}"
-                                               if kind == "ballasted" else "")
-                                            + " does not use it: remove it")
-            out[key] = c.num(t[key], f"track.{key}", unit="N/m^2", positive=True)
+    for key in ("approach_modulus", "first_sleeper"):   # keys of the rail on fixed sleepers
+        if key in t and not (kind == "ballasted" and distribution == "rail"):
+            raise c.err(f"track.{key}", f"{key} belongs to a ballasted track with distribution = "
+                                        f"\"rail\" (sleepers fixed on the deck); kind = {kind!r}"
+                                        + (f" with distribution = {distribution!r}"
+                                           if kind == "ballasted" else "")
+                                        + " does not use it: remove it")
+    if "approach_modulus" in t:
+        out["approach_modulus"] = c.num(t["approach_modulus"], "track.approach_modulus",
+                                        unit="N/m^2", positive=True)
     first = None
     if "first_sleeper" in t:
-        if not (kind == "ballasted" and distribution == "rail"):
-            raise c.err("track.first_sleeper", "first_sleeper belongs to a ballasted track with "
-                                               "distribution = \"rail\" (sleepers fixed on the "
-                                               f"deck); kind = {kind!r}"
-                                               + (f" with distribution = {distribution!r}"
-                                                  if kind == "ballasted" else "")
-                                               + " does not use it: remove it")
         first = c.num(t["first_sleeper"], "track.first_sleeper", unit="m", nonneg=True)
         if not first < spacing:
             raise c.err("track.first_sleeper", f"{first:g} m must be less than the sleeper "
