@@ -415,6 +415,9 @@ def startup(repeats=3):
 
     env = dict(os.environ)
     env.pop("NUMBA_DISABLE_JIT", None)
+    # as on an ordinary install: the first run writes the bytecode caches, the others use
+    # them (a machine with PYTHONDONTWRITEBYTECODE set compiles every module every time)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
     with tempfile.TemporaryDirectory() as d:
         out = str(Path(d) / "modes.json")
         cases = [("import oma", [sys.executable, "-c", "import oma"]),

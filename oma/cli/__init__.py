@@ -35,6 +35,19 @@ COMMANDS = {
 EXTRAS = {"nptdms": "tdms", "pyuff": "uff"}
 
 
+class _VersionAction(argparse.Action):
+    """``-V/--version``: the installed distribution's version, looked up only when asked
+    (:mod:`importlib.metadata` costs tens of milliseconds of every command's start-up)."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS,
+                 help="show the version and exit"):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(f"oma {_version()}")
+        parser.exit()
+
+
 def _version() -> str:
     try:
         from importlib.metadata import version
@@ -58,7 +71,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="oma", description="Operational modal analysis for bridge measurements.",
         epilog=CONVENTION, formatter_class=HelpFormatter)
-    parser.add_argument("-V", "--version", action="version", version=f"oma {_version()}")
+    parser.add_argument("-V", "--version", action=_VersionAction)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, module in COMMANDS.items():
         if only is not None and name != only:

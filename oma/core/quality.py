@@ -84,6 +84,9 @@ def _longest_run(mask: np.ndarray) -> int:
 #: a spike stands out from its neighbours by more than this many robust standard deviations
 SPIKE_THRESHOLD = 20.0
 _SPIKE_HALF_WINDOW = 50
+#: the robust scale of a long channel comes from every k-th sample, k = n // this (the
+#: median absolute deviation of 32768 samples is within about 1 % of the whole channel's)
+ROBUST_SCALE_SAMPLES = 1 << 15
 
 
 def _robust_std(x: np.ndarray) -> float:
@@ -121,7 +124,7 @@ def find_spikes(x: np.ndarray, *, threshold: float = SPIKE_THRESHOLD) -> np.ndar
     none = np.zeros(0, dtype=np.int64)
     if n < 16:
         return none
-    step = max(1, n // (1 << 18))
+    step = max(1, n // ROBUST_SCALE_SAMPLES)
     scale = _robust_std(x[::step])
     if scale <= 0:
         d = np.abs(np.diff(x[: min(n, 1 << 20)]))

@@ -185,9 +185,8 @@ def poles_of_realisations(realise: Callable[[int], tuple[np.ndarray, np.ndarray]
     all_lam, all_shp, all_ord = [], [], []
     extras: dict[str, list] = {}
     total = orders.size
-    for count, n in enumerate(orders, 1):
-        a, c = realise(int(n))
-        mu_all, psi_all = np.linalg.eig(a)
+    for count, (n, (a, c, mu_all, psi_all)) in enumerate(
+            zip(orders, _realised(realise, orders)), 1):
         keep = mu_all.imag > 1e-12
         mu, psi = mu_all[keep], psi_all[:, keep]
         lam = np.log(mu) * fs
@@ -207,6 +206,58 @@ def poles_of_realisations(realise: Callable[[int], tuple[np.ndarray, np.ndarray]
     ind = {k: np.concatenate(v) for k, v in extras.items()}
     ind["mpc"] = _mpc(shapes) if shapes.size else np.zeros(0)
     return lam, shapes, orders_out, ind
+
+
+#: model orders below which the eigen-decompositions run in the calling thread alone
+_THREADED_FROM = 16
+
+
+def _eig_workers(n_orders: int) -> int:
+    """Threads for the per-order eigen-decompositions: 2 when the call comes from the
+    main thread of a process with 2 or more cores and there are enough orders, else 1.
+
+    LAPACK releases the GIL, so two threads halve the wall time of the 60 orders of a
+    default identification (measured: 0.23 -> 0.13 s for orders 2..120).  Calls from
+    other threads (a Dask worker's tasks, a caller's own pool) stay serial: they are
+    already parallel.  ``OMA_IDENTIFY_THREADS=1`` keeps every call serial.
+    """
+    import os
+    import threading
+
+    if n_orders < _THREADED_FROM or threading.current_thread() is not threading.main_thread():
+        return 1
+    want = os.environ.get("OMA_IDENTIFY_THREADS", "2")
+    try:
+        want = max(1, int(want))
+    except ValueError:
+        want = 2
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:          # not on Linux
+        cores = os.cpu_count() or 1
+    return max(1, min(want, cores, 2))
+
+
+def _realised(realise, orders):
+    """``(A, C, eigenvalues, eigenvectors)`` of each order, in order (see
+    :func:`_eig_workers`); a worker's exception is raised here."""
+    def one(n):
+        a, c = realise(int(n))
+        mu, psi = np.linalg.eig(a)
+        return a, c, mu, psi
+
+    workers = _eig_workers(len(orders))
+    if workers == 1:
+        for n in orders:
+            yield one(n)
+        return
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        # the largest orders take the longest: submitted first, the threads end together
+        futures = {int(n): pool.submit(one, n) for n in sorted(orders, reverse=True)}
+        for n in orders:
+            yield futures[int(n)].result()
 
 
 def make_poleset(lam, shapes, orders_out, ind, channels, method, meta) -> PoleSet:
@@ -283,26 +334,37 @@ def peaks_by_prominence(x: np.ndarray, prominence: float) -> np.ndarray:
     """
     x = np.asarray(x, dtype=float).ravel()
     n = x.size
+    if n < 3:
+        return np.zeros(0, dtype=np.int64)
+    # candidates: a rise into a sample, then a flat run (possibly empty) and a fall
+    up = np.flatnonzero(x[1:-1] > x[:-2]) + 1
+    xs = x.tolist()           # plain floats: the scans below are pure Python
     peaks = []
-    i = 1
-    while i < n - 1:
-        if x[i - 1] < x[i]:
-            ahead = i + 1
-            while ahead < n - 1 and x[ahead] == x[i]:
-                ahead += 1
-            if x[ahead] < x[i]:
-                peaks.append((i + ahead - 1) // 2)
-                i = ahead
-        i += 1
+    last = 0
+    for i in up.tolist():
+        if i < last:
+            continue
+        ahead = i + 1
+        while ahead < n - 1 and xs[ahead] == xs[i]:
+            ahead += 1
+        if xs[ahead] < xs[i]:
+            peaks.append((i + ahead - 1) // 2)
+        last = ahead
     keep = []
     for p in peaks:
-        v = x[p]
-        left = x[p - 1::-1]
-        hi = np.flatnonzero(left > v)
-        lmin = left[:hi[0]].min() if hi.size else left.min()
-        right = x[p + 1:]
-        hi = np.flatnonzero(right > v)
-        rmin = right[:hi[0]].min() if hi.size else right.min()
+        v = xs[p]
+        lmin = v
+        k = p - 1
+        while k >= 0 and xs[k] <= v:      # down to the first higher sample (or the start)
+            if xs[k] < lmin:
+                lmin = xs[k]
+            k -= 1
+        rmin = v
+        k = p + 1
+        while k < n and xs[k] <= v:
+            if xs[k] < rmin:
+                rmin = xs[k]
+            k += 1
         if v - max(lmin, rmin) >= prominence:
             keep.append(p)
     return np.asarray(keep, dtype=np.int64)

@@ -6,6 +6,7 @@ import numpy as np
 
 from .._validation import check_option, check_positive_int, check_range
 from ..core import ModalSet, PoleSet, Record
+from ._blas import single_blas_thread
 from ._common import check_orders, check_record, default_block_rows, warn_user
 from .clustering import select_modes
 from .era import era
@@ -78,8 +79,10 @@ def identify(record: Record, method: str = "ssi-cov", *, orders=range(2, 121, 2)
     'uncertain', with the reason, rather than left out
     (``meta['settings']['zoom']``).  The modes then do not hang on the order
     range: Heritage Court Tower setup 4 gives its 1.29 Hz mode at orders 2:60
-    (from this pass), 2:120 and 2:200.  It costs about a third more time;
-    ``half_rate=False`` skips it.
+    (from this pass), 2:120 and 2:200.  It is skipped when the orders leave
+    room: 10 or more orders per mode found (``ZOOM_SPARE_ORDERS``; the reason
+    is in ``meta['settings']['zoom']['skipped']``).  It costs about a third
+    more time; ``half_rate=False`` never runs it.
 
     Uncertainty: ``frequency_std`` and ``damping_std`` combine a
     delete-one-segment jackknife over 8 segments of the record
@@ -122,7 +125,8 @@ def identify(record: Record, method: str = "ssi-cov", *, orders=range(2, 121, 2)
         methods without ``freq_range``, ``frequencies`` or ``n_block_rows``).
     decimation : 'auto' or int
         State-space methods only: decimate the record by this factor first
-        (anti-alias filter, zero phase; :func:`oma.signal.decimate`).  'auto'
+        (spectral anti-alias filter, zero phase, flat to 0.8 x the new Nyquist
+        frequency; :func:`oma.signal.decimation.decimate_fft`).  'auto'
         (default) decimates by ``q = floor(fs / (2.5 f_top))`` when q >= 2,
         with ``f_top`` the band's upper edge when a ``freq_range`` is given,
         else the frequency below which the record holds 99.9 % of its power
@@ -201,9 +205,9 @@ def _state_space(record, method, orders, freq_range, frequencies, n_block_rows, 
         q = decimation_factor(record.fs, freq_range, decimation)
         q_rule = "the band of interest" if q > 1 else "not decimated"
     if q > 1:
-        from ..signal.filters import decimate
+        from ..signal.decimation import decimate_fft
 
-        rec = decimate(record, q)
+        rec = decimate_fft(record, q)
     else:
         rec = record
     opts = dict(method_options)
@@ -257,14 +261,25 @@ def _state_space(record, method, orders, freq_range, frequencies, n_block_rows, 
     zoom = None
     if (half_rate and isinstance(decimation, str) and freq_range is None
             and frequencies is None and rows_rule != "given"):
-        modes, zoom = _zoom_pass(rec, method, orders_arr, modes, f_low, ref_channels, opts,
-                                 stabilization_options, selection_options)
+        top = int(max(poles.meta.get("orders_used") or orders_arr.tolist()))
+        if modes.n_modes and top >= ZOOM_SPARE_ORDERS * modes.n_modes:
+            zoom = {"skipped": f"orders up to {top} for {modes.n_modes} mode(s): at least "
+                               f"{ZOOM_SPARE_ORDERS} orders per mode, enough to resolve a "
+                               "faint mode at the full rate"}
+        else:
+            modes, zoom = _zoom_pass(rec, method, orders_arr, modes, f_low, ref_channels,
+                                     opts, stabilization_options, selection_options)
     extra = {"decimation": int(q), "decimation_rule": q_rule, "fs_used": rec.fs,
              "n_block_rows": int(n_block_rows), "block_rows_rule": rows_rule,
              "ref_channels": None if ref_channels is None else list(ref_channels),
              "ref_channels_rule": refs_rule, "zoom": zoom}
     return modes, stab, q, extra
 
+
+#: the half-rate pass is skipped when the largest order used gives at least this many orders
+#: per mode found (each mode takes 2; the rest model the noise): a faint mode of the lower
+#: half band then has room to emerge at the full rate
+ZOOM_SPARE_ORDERS = 10
 
 #: a mode of the half-rate pass is the same as one of the full-rate pass when within 2 %
 #: in frequency, or within 5 % with a MAC of 0.95 or more
@@ -286,13 +301,13 @@ def _zoom_pass(rec, method, orders_arr, modes, f_low, ref_channels, opts,
     uncertainty.  Returns ``(modes, summary dict or None)``.
     """
     from ..signal.correlation import resolve_ref_channels
-    from ..signal.filters import decimate
+    from ..signal.decimation import decimate_fft
     from .settings import block_rows_for
 
     if rec.n_samples < 400 or rec.n_channels < 2:
         return modes, None
     try:
-        rz = decimate(rec, 2)
+        rz = decimate_fft(rec, 2)
         n_refs = resolve_ref_channels(rz.channels, ref_channels).size
         rows, _ = block_rows_for(rz.fs, f_low, int(orders_arr[-1]),
                                  n_refs if method != "era" else rz.n_channels,
@@ -469,11 +484,15 @@ def _clean(record, min_channels):
     return rec, info
 
 
+@single_blas_thread()
 def run_identification(record: Record, method: str = "ssi-cov", *, orders=range(2, 121, 2),
                        freq_range=None, frequencies=None, n_block_rows=None, ref_channels=None,
                        stabilization_options=None, selection_options=None, progress=None,
                        decimation="auto", half_rate: bool = True, **method_options):
-    """:func:`identify`, returning ``(modes, stabilised PoleSet or None)`` (for the CLI figure)."""
+    """:func:`identify`, returning ``(modes, stabilised PoleSet or None)`` (for the CLI figure).
+
+    The whole identification runs with one BLAS thread (:func:`single_blas_thread`: its
+    matrices are small, and the limit is set once rather than by every step)."""
     from .settings import record_band
 
     check_option(method, METHODS, "method")

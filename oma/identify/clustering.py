@@ -42,7 +42,7 @@ from ..modal.criteria import mpd as _mpd
 from ._common import normalise_shapes, warn_user
 from .stabilization import STABLE, stabilization
 
-__all__ = ["select_modes", "cluster_poles"]
+__all__ = ["select_modes", "cluster_poles", "complete_linkage_labels"]
 
 
 def _mac_pairs(shapes: np.ndarray) -> np.ndarray:
@@ -72,9 +72,6 @@ def cluster_poles(poles: PoleSet, *, freq_tol: float = 0.01, min_mac: float = 0.
     -------
     ndarray of int, shape (n_poles,)
     """
-    from scipy.cluster.hierarchy import fcluster, linkage
-    from scipy.spatial.distance import squareform
-
     if "stability" not in poles.indicators:
         raise ValueError("poles have no 'stability' indicator; call stabilization(poles) first")
     stable = np.flatnonzero((poles.indicators["stability"] >= min_class)
@@ -91,10 +88,60 @@ def cluster_poles(poles: PoleSet, *, freq_tol: float = 0.01, min_mac: float = 0.
     d = np.maximum(df / freq_tol, (1 - mac) / max(1 - min_mac, 1e-9))
     np.fill_diagonal(d, 0.0)
     d = 0.5 * (d + d.T)
-    z = linkage(squareform(d, checks=False), method="complete")
-    lab = fcluster(z, t=1.0, criterion="distance") - 1
-    labels[stable] = lab
+    labels[stable] = complete_linkage_labels(d, 1.0)
     return labels
+
+
+def complete_linkage_labels(d: np.ndarray, t: float) -> np.ndarray:
+    """Flat clusters of complete-linkage agglomeration cut at distance ``t``.
+
+    The labels (0, 1, ...; numbered by each cluster's first member) of
+    ``scipy.cluster.hierarchy.fcluster(linkage(squareform(d), 'complete'), t,
+    'distance')``, without importing :mod:`scipy.cluster` (a third of a second
+    of start-up): the two closest clusters are merged while their distance, the
+    largest distance between their members, is at most ``t``.  Each row keeps
+    its nearest cluster; after a merge only the rows whose nearest cluster was
+    one of the two are searched again (a merged cluster is never nearer than
+    its parts), so the cost is O(n^2) in the usual case.
+
+    Parameters
+    ----------
+    d : ndarray, shape (n, n)
+        Symmetric distances (NaN counts as infinitely far).
+    t : float
+
+    Returns
+    -------
+    ndarray of int, shape (n,)
+    """
+    d = np.array(d, dtype=float)
+    n = d.shape[0]
+    if n == 0:
+        return np.zeros(0, dtype=np.int64)
+    d[~np.isfinite(d)] = np.inf
+    np.fill_diagonal(d, np.inf)
+    owner = np.arange(n)
+    nn = np.argmin(d, axis=1)
+    nd = d[np.arange(n), nn]
+    while n > 1:
+        i = int(np.argmin(nd))
+        if not nd[i] <= t:
+            break
+        j = int(nn[i])
+        if j < i:
+            i, j = j, i
+        row = np.maximum(d[i], d[j])
+        row[i] = row[j] = np.inf
+        d[i], d[:, i] = row, row
+        d[j], d[:, j] = np.inf, np.inf
+        nd[j] = np.inf
+        owner[owner == j] = i
+        stale = np.flatnonzero(np.isfinite(nd) & ((nn == i) | (nn == j)))
+        stale = np.union1d(stale, [i])
+        nn[stale] = np.argmin(d[stale], axis=1)
+        nd[stale] = d[stale, nn[stale]]
+    _, labels = np.unique(owner, return_inverse=True)
+    return labels.astype(np.int64)
 
 
 def select_modes(poles: PoleSet, *, frequencies=None, freq_tol: float = 0.01,

@@ -269,9 +269,9 @@ def run_okid(record: Record, *, inputs=None, orders=range(2, 121, 2), freq_range
         freq_range = check_range(freq_range, "freq_range", low=0.0)
     q = decimation_factor(rec.fs, freq_range, decimation)
     if q > 1:
-        from ..signal.filters import decimate
+        from ..signal.decimation import decimate_fft
 
-        rec = decimate(rec, q)
+        rec = decimate_fft(rec, q)
     orders_arr = check_orders(orders)
     poles = okid_era(rec, ins, orders=orders_arr, n_observer=n_observer,
                      n_block_rows=n_block_rows, progress=progress)

@@ -33,7 +33,8 @@ def find_spikes(x: np.ndarray, *, z: float = SPIKE_Z, max_run: int = SPIKE_MAX_R
     """Indices of isolated spikes in one channel.
 
     A sample is a spike when its robust z-score ``|x - median| / (1.4826
-    MAD)`` exceeds ``z`` (15 by default: a Gaussian sample does so with
+    MAD)`` (median and MAD of every k-th sample of a long channel, see
+    :data:`oma.core.quality.ROBUST_SCALE_SAMPLES`) exceeds ``z`` (15 by default: a Gaussian sample does so with
     probability 1e-50) and it belongs to a run of at most ``max_run`` such
     samples (a longer run is an event, e.g. an impact, not a spike).  At most
     0.1 % of the samples are reported; beyond that the channel is impulsive,
@@ -43,9 +44,12 @@ def find_spikes(x: np.ndarray, *, z: float = SPIKE_Z, max_run: int = SPIKE_MAX_R
     -------
     ndarray of int
     """
+    from ..core.quality import ROBUST_SCALE_SAMPLES
+
     x = np.asarray(x, dtype=float)
-    med = np.median(x)
-    mad = 1.4826 * np.median(np.abs(x - med))
+    sub = x[::max(1, x.size // ROBUST_SCALE_SAMPLES)]      # the scale of a long channel
+    med = np.median(sub)
+    mad = 1.4826 * np.median(np.abs(sub - med))
     if not np.isfinite(mad) or mad <= 0:
         return np.zeros(0, dtype=np.int64)
     cand = np.abs(x - med) > z * mad

@@ -19,7 +19,6 @@ per order is one n x n triangular solve and one eigen-decomposition.
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import qr, solve_triangular
 
 from .._validation import check_option, check_positive_int
 from ..core import PoleSet, Record
@@ -38,7 +37,7 @@ def _shift_realiser(u: np.ndarray, n_channels: int, n_max: int):
     u = u[:, :n_max]
     u_up = u[:-n_channels]
     u_down = u[n_channels:]
-    q, r = qr(u_up, mode="economic")
+    q, r = np.linalg.qr(u_up, mode="reduced")
     m = q.T @ u_down
     c_full = u[:n_channels]
     diag = np.abs(np.diag(r))
@@ -47,7 +46,9 @@ def _shift_realiser(u: np.ndarray, n_channels: int, n_max: int):
         n_ok = int(np.argmax(diag < 1e-12 * diag.max()))
 
     def realise(n):
-        a = solve_triangular(r[:n, :n], m[:n, :n], check_finite=False)
+        # r is upper triangular: numpy's LU solve takes it as it is (no scipy.linalg import
+        # on the identification path)
+        a = np.linalg.solve(r[:n, :n], m[:n, :n])
         return a, c_full[:, :n]
 
     return realise, n_ok
@@ -428,6 +429,8 @@ def ssi_data(record: Record, *, n_block_rows: int | None = None, orders=range(2,
     y = np.ascontiguousarray(record.data - record.data.mean(axis=1, keepdims=True))
     l21 = _projection_by_gram(y, rows, i, n_cols) if algorithm == "gram" else None
     if l21 is None:           # 'qr', or a Gram matrix that is not positive definite
+        from scipy.linalg import qr
+
         r_fac = np.zeros((0, width))
         for start in range(0, n_cols, chunk_columns):
             m = min(chunk_columns, n_cols - start)

@@ -32,6 +32,7 @@ from .._validation import check_finite
 from ..signal.correlation import lagged_sums, resolve_ref_channels
 from ._blas import single_blas_thread
 from .ssi import _leading_svd
+from ._common import _THREADED_FROM, _eig_workers
 
 __all__ = ["jackknife_modes", "JACKKNIFE_SEGMENTS"]
 
@@ -101,8 +102,6 @@ def jackknife_modes(record: Record, modes: ModalSet, *, n_block_rows: int, ref_c
         that found the mode), 'n_segments'}`` (arrays over the modes), or None
         when the record is too short for 4 segments.
     """
-    from scipy.linalg import qr, solve_triangular
-
     i = int(n_block_rows)
     max_lag = 2 * i - 1
     n = record.n_samples
@@ -131,21 +130,37 @@ def jackknife_modes(record: Record, modes: ModalSet, *, n_block_rows: int, ref_c
     f_rep = np.full((k, modes.n_modes), np.nan)
     z_rep = np.full((k, modes.n_modes), np.nan)
     fm, shp = modes.frequency_hz, modes.shapes
-    for j in range(k):
+    orders_needed = sorted(set(mode_orders))
+
+    def replicate(j):
+        """Eigenpairs of segment j's replicate at each needed order."""
         r = (s_tot - sums[j]) / (c_tot - counts[j])[:, None, None]
         h = block_hankel_from_lags(np.ascontiguousarray(r), i, i, 1)
         u = _leading_svd(h, n_max + 10)[0][:, :n_max]
-        q_, r_ = qr(u[:-n_ch], mode="economic")
+        q_, r_ = np.linalg.qr(u[:-n_ch], mode="reduced")
         mm = q_.T @ u[n_ch:]
-        for o in sorted(set(mode_orders)):
+        out = {}
+        for o in orders_needed:
             try:
-                a = solve_triangular(r_[:o, :o], mm[:o, :o], check_finite=False)
-                mu, psi = np.linalg.eig(a)
+                a = np.linalg.solve(r_[:o, :o], mm[:o, :o])
+                out[o] = (u[:n_ch, :o],) + tuple(np.linalg.eig(a))
             except (np.linalg.LinAlgError, ValueError):
                 continue
+        return out
+
+    # the replicates are independent: two threads from the main thread (see _eig_workers)
+    if _eig_workers(2 * _THREADED_FROM) > 1:
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(max_workers=2) as pool:
+            reps = list(pool.map(replicate, range(k)))
+    else:
+        reps = [replicate(j) for j in range(k)]
+    for j, rep in enumerate(reps):
+        for o, (c_o, mu, psi) in rep.items():
             keep = mu.imag > 1e-12
             lam = np.log(mu[keep]) * record.fs
-            phi = u[:n_ch, :o] @ psi[:, keep]
+            phi = c_o @ psi[:, keep]
             f = np.abs(lam) / (2 * np.pi)
             z = -lam.real / np.abs(lam)
             for m in np.flatnonzero(np.array(mode_orders) == o):

@@ -27,9 +27,10 @@ __all__ += ["design_chebyshev", "chebyshev", "filter_record", "bandpass_1_30hz",
 from .correlation import (Correlation, correlation, correlation_from_chunks,  # noqa: E402
                           resolve_ref_channels)
 from .spectral import Spectrum, anpsd, csd_matrix  # noqa: E402
+from .decimation import decimate_fft  # noqa: E402
 
 __all__ += ["Correlation", "correlation", "correlation_from_chunks", "resolve_ref_channels",
-            "Spectrum", "csd_matrix", "anpsd"]
+            "Spectrum", "csd_matrix", "anpsd", "decimate_fft"]
 
 
 def __getattr__(name):

@@ -207,10 +207,12 @@ def _lagged_sums_blocked(y: np.ndarray, rows: np.ndarray, max_lag: int,
     to stay in the processor's cache (twice as fast as batches of 2^22).
     ``mean`` (n_channels x 1), when given, is subtracted from ``y`` on the way.
     """
-    from scipy.fft import irfft, next_fast_len, rfft
+    from numpy.fft import irfft, rfft
+
+    from ._fftlen import fast_len
 
     n_ch, n = y.shape
-    b = next_fast_len(max(max_lag + 1, 64), real=True)
+    b = fast_len(max(max_lag + 1, 64))
     n_blocks = -(-n // b)
     padded = np.zeros((n_ch, (n_blocks + 1) * b))
     if mean is None:
@@ -233,10 +235,12 @@ def _lagged_sums_blocked(y: np.ndarray, rows: np.ndarray, max_lag: int,
 
 
 def _lagged_sums_fft(y: np.ndarray, rows: np.ndarray, max_lag: int) -> np.ndarray:
-    from scipy.fft import irfft, next_fast_len, rfft
+    from numpy.fft import irfft, rfft
+
+    from ._fftlen import fast_len
 
     n = y.shape[1]
-    nfft = next_fast_len(n + max_lag + 1, real=True)
+    nfft = fast_len(n + max_lag + 1)
     spec = rfft(y, n=nfft, axis=1)
     out = np.empty((max_lag + 1, y.shape[0], rows.size))
     for j, r in enumerate(rows):
