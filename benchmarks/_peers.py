@@ -66,7 +66,9 @@ def run_oma(data, orders, i):
     from oma.identify import identify
 
     rec = Record(data, fs=FS, channels=[f"c{k}" for k in range(data.shape[0])])
-    modes = identify(rec, method="ssi-cov", orders=orders, n_block_rows=i)
+    # every tool computes the orders asked: oma decides on them (no reference orders 2:120)
+    modes = identify(rec, method="ssi-cov", orders=orders, n_block_rows=i,
+                     reference_orders=None)
     return modes.frequency_hz, modes.damping_ratio
 
 

@@ -159,7 +159,9 @@ def run_oma(rec, orders, i):
     from oma.identify import identify
 
     t = time.perf_counter()
-    modes = identify(rec, method="ssi-cov", orders=orders, n_block_rows=i)
+    # every tool computes the orders asked: oma decides on them (no reference orders 2:120)
+    modes = identify(rec, method="ssi-cov", orders=orders, n_block_rows=i,
+                     reference_orders=None)
     return time.perf_counter() - t, modes.frequency_hz, modes.damping_ratio
 
 

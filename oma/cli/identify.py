@@ -102,6 +102,10 @@ def add_parser(subparsers):
                         "the responses)")
     p.add_argument("--orders", default="2:120", metavar="START:STOP[:STEP]",
                    help="model orders of the state-space methods (step 2 if omitted)")
+    p.add_argument("--reference-orders", default="2:120", metavar="START:STOP[:STEP]|asked",
+                   help="orders whose stable poles decide the modes, whatever --orders is "
+                        "(modes that only --orders finds are added as 'uncertain'); 'asked': "
+                        "decide on --orders itself")
     p.add_argument("--freq-range", default=None, metavar="LOW:HIGH",
                    help="band of interest, Hz (default: the whole band)")
     p.add_argument("--frequencies", default=None, metavar="F1,F2,...",
@@ -209,6 +213,17 @@ def _check_inputs_option(args):
         raise ValueError(f"--stream works with --method ssi-cov or era, not {args.method!r}")
 
 
+def _reference(text: str):
+    """``--reference-orders``: 'asked' -> None (decide on --orders), else a range."""
+    if text.strip().lower() == "asked":
+        return None
+    try:
+        return parse_orders(text)
+    except ValueError as exc:
+        raise ValueError(str(exc).replace("--orders", "--reference-orders")
+                         + " (or 'asked')") from None
+
+
 def _identify(record, args, orders, freq_range, freqs, refs, progress):
     from ..identify.auto import run_identification
 
@@ -226,6 +241,8 @@ def _identify(record, args, orders, freq_range, freqs, refs, progress):
                              "identifier (input-output identification); use --method ssi-cov "
                              "on the response channels (--channels) meanwhile")
     try:
+        if args.method not in ("fdd", "efdd", "okid-era"):
+            extra["reference_orders"] = _reference(args.reference_orders)
         return run_identification(record, args.method, orders=orders, freq_range=freq_range,
                                   frequencies=freqs, n_block_rows=args.block_rows,
                                   ref_channels=refs, progress=progress, **extra)
@@ -241,6 +258,7 @@ def run(args) -> int:
     # outputs before any work: never an input, never the same file twice
     check_outputs(args, inputs=[args.file, *read_inputs(args)])
     orders = parse_orders(args.orders)
+    _reference(args.reference_orders)           # a bad value fails before the record is read
     freq_range = None if args.freq_range is None else _pair(args.freq_range, "--freq-range")
     freqs = None
     if args.frequencies:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numbers
 import sys
 import warnings
+from contextvars import ContextVar
 from typing import Callable
 
 import numpy as np
@@ -112,6 +113,11 @@ def numerical_rank(s: np.ndarray, n_rows: int, n_cols: int) -> int:
     return int(np.sum(s > tol))
 
 
+#: while identify computes its reference orders above the orders asked, a cut of the
+#: orders is warned about only when it falls below this order (the note is kept)
+QUIET_ORDERS_ABOVE: ContextVar = ContextVar("oma_quiet_orders_above", default=None)
+
+
 def feasible_orders(orders: np.ndarray, n_rows: int, n_cols: int, s: np.ndarray, what: str,
                     *, limit: int | None = None, limit_text: str = "") -> tuple[np.ndarray, str]:
     """The requested orders that the decomposed matrix can hold, and a note when some cannot.
@@ -139,7 +145,14 @@ def feasible_orders(orders: np.ndarray, n_rows: int, n_cols: int, s: np.ndarray,
         used = np.array([max(cap - cap % 2, 1)], dtype=np.int64)
     note = (f"orders up to {int(orders[-1])} exceed {reason}; used orders "
             f"{int(used[0])}..{int(used[-1])} ({used.size} of {orders.size})")
-    warn_user(note)
+    quiet = QUIET_ORDERS_ABOVE.get()
+    if quiet is None:
+        warn_user(note)
+    elif used[-1] < quiet:          # the orders asked are cut: say so in their terms
+        asked = orders[orders <= quiet]
+        warn_user(f"orders up to {int(quiet)} exceed {reason}; used orders "
+                  f"{int(used[0])}..{int(used[-1])} ({int(np.sum(used <= quiet))} of "
+                  f"{asked.size})")
     return used, note
 
 

@@ -7,7 +7,8 @@ import numpy as np
 from .._validation import check_option, check_positive_int, check_range
 from ..core import ModalSet, PoleSet, Record
 from ._blas import single_blas_thread
-from ._common import check_orders, check_record, default_block_rows, warn_user
+from ._common import (DEFAULT_ORDERS, QUIET_ORDERS_ABOVE, check_orders, check_record,
+                      default_block_rows, warn_user)
 from .clustering import select_modes
 from .era import era
 from .fdd import efdd, fdd
@@ -51,7 +52,7 @@ def identify(record: Record, method: str = "ssi-cov", *, orders=range(2, 121, 2)
              freq_range=None, frequencies=None, n_block_rows: int | None = None,
              ref_channels=None, stabilization_options=None, selection_options=None,
              progress=None, decimation="auto", half_rate: bool = True,
-             **method_options) -> ModalSet:
+             reference_orders="default", **method_options) -> ModalSet:
     """Identify the physical modes of a record in one call.
 
     For 'ssi-cov' (default), 'ssi-data', 'era' and 'okid-era': poles over
@@ -71,15 +72,27 @@ def identify(record: Record, method: str = "ssi-cov", *, orders=range(2, 121, 2)
     beyond what the data allow are cut to the feasible range with a warning
     (``meta['orders_used']``, ``meta['orders_note']``).
 
+    Reference orders (state-space methods, no ``frequencies``): the modes are
+    decided on the stable poles of the reference orders (default 2, 4, ...,
+    120, cut to what the data allow, with block rows for them), whatever
+    ``orders`` is, so that they do not hang on it; a mode that only the
+    orders asked find is added as 'uncertain', its reason naming those orders
+    (``meta['settings']['reference']``).  ``orders`` sets the stabilisation
+    diagram and can add modes, never remove one.  When the orders asked
+    contain the reference orders (and need no other block rows) one
+    decomposition serves both.  Heritage Court Tower, every setup at orders
+    2:60, 2:120 and 2:200: the same 'certain' modes.
+    ``reference_orders=None`` decides on ``orders`` alone.
+
     Half-rate pass (state-space methods, no ``freq_range``, ``frequencies``
     or ``n_block_rows`` given): the record is identified once more decimated
     by 2, with the same orders spent on the lower half band; a mode it finds
     'certain' that the full-rate pass lacks (a faint mode next to a strong
     one that the orders do not resolve at the full rate) is added as
     'uncertain', with the reason, rather than left out
-    (``meta['settings']['zoom']``).  The modes then do not hang on the order
-    range: Heritage Court Tower setup 4 gives its 1.29 Hz mode at orders 2:60
-    (from this pass), 2:120 and 2:200.  It is skipped when the orders leave
+    (``meta['settings']['zoom']``).  With ``reference_orders=None``, Heritage
+    Court Tower setup 4 gets its 1.29 Hz mode at orders 2:60 from this pass.
+    It is skipped when the orders leave
     room: 10 or more orders per mode found (``ZOOM_SPARE_ORDERS``; the reason
     is in ``meta['settings']['zoom']['skipped']``).  It costs about a third
     more time; ``half_rate=False`` never runs it.
@@ -123,6 +136,9 @@ def identify(record: Record, method: str = "ssi-cov", *, orders=range(2, 121, 2)
     half_rate : bool
         Run the half-rate pass described above (default True; state-space
         methods without ``freq_range``, ``frequencies`` or ``n_block_rows``).
+    reference_orders : 'default', sequence of int or None
+        The orders whose stable poles decide the modes (see above): 'default'
+        is 2, 4, ..., 120; None uses ``orders``.
     decimation : 'auto' or int
         State-space methods only: decimate the record by this factor first
         (spectral anti-alias filter, zero phase, flat to 0.8 x the new Nyquist
@@ -158,7 +174,7 @@ def identify(record: Record, method: str = "ssi-cov", *, orders=range(2, 121, 2)
                               stabilization_options=stabilization_options,
                               selection_options=selection_options, progress=progress,
                               decimation=decimation, half_rate=half_rate,
-                              **method_options)[0]
+                              reference_orders=reference_orders, **method_options)[0]
 
 
 def _band_block_rows(record, method, orders, freq_range, ref_channels):
@@ -192,7 +208,8 @@ def decimation_factor(fs: float, freq_range, decimation="auto") -> int:
 
 def _state_space(record, method, orders, freq_range, frequencies, n_block_rows, ref_channels,
                  stabilization_options, selection_options, progress, decimation, band,
-                 method_options, record_channels=(), half_rate=True):
+                 method_options, record_channels=(), half_rate=True,
+                 reference_orders="default"):
     """The state-space path of :func:`run_identification` on a cleaned record."""
     from .settings import AUTO_REFS_ABOVE, block_rows_for, select_ref_channels
 
@@ -229,7 +246,11 @@ def _state_space(record, method, orders, freq_range, frequencies, n_block_rows, 
         ref_channels = select_ref_channels(rec)
         refs_rule = (f"the {len(ref_channels)} channels of highest response "
                      f"({rec.n_channels} channels)")
+    ref_arr = _reference_orders(reference_orders, orders_arr, frequencies)
+    user_top = int(orders_arr[-1])
+    ref_top = user_top if ref_arr is None else int(ref_arr[-1])
     rows_rule = "given"
+    rows_user = rows_ref = n_block_rows
     if n_block_rows is None:
         # as settings.lowest_frequency_of_interest, from the band computed once
         if freq_range is not None and freq_range[0] > 0:
@@ -242,9 +263,16 @@ def _state_space(record, method, orders, freq_range, frequencies, n_block_rows, 
 
         n_refs = resolve_ref_channels(rec.channels, ref_channels).size
         n_refs_rows = n_refs if method != "era" else rec.n_channels
-        n_block_rows, rows_rule = block_rows_for(rec.fs, f_low, int(orders_arr[-1]),
-                                                 n_refs_rows, rec.n_channels, rec.n_samples)
-    opts["n_block_rows"] = n_block_rows
+
+        def rows_for(top):
+            return block_rows_for(rec.fs, f_low, top, n_refs_rows, rec.n_channels,
+                                  rec.n_samples)
+
+        rows_ref, rows_rule = rows_for(max(ref_top, 2))
+        rows_user = rows_ref if user_top <= ref_top else rows_for(user_top)[0]
+        if rows_user != rows_ref:
+            rows_rule += f"; {rows_user} for the orders asked (up to {user_top})"
+    n_block_rows = rows_ref
     if ref_channels is not None:
         opts["ref_channels"] = ref_channels
     if rec.n_channels < 3 and frequencies is None:
@@ -252,12 +280,41 @@ def _state_space(record, method, orders, freq_range, frequencies, n_block_rows, 
                       "stabilisation and the clustering cannot tell noise poles from modes "
                       "with so few shape components, and the automatic selection may keep "
                       "spurious modes; use 3 or more channels or give frequencies=[...]")
-    poles = identify_poles(rec, method, orders=orders_arr, progress=progress, **opts)
+
+    def poles_over(orders_, rows_, quiet_above=None):
+        token = QUIET_ORDERS_ABOVE.set(quiet_above)
+        try:
+            return identify_poles(rec, method, orders=orders_, progress=progress,
+                                  **{**opts, "n_block_rows": rows_})
+        finally:
+            QUIET_ORDERS_ABOVE.reset(token)
+
+    if ref_arr is None:
+        poles = poles_over(orders_arr, rows_ref)
+        ref_poles = poles
+    elif rows_user == rows_ref:      # one decomposition: both sets of orders from it
+        both = poles_over(np.union1d(orders_arr, ref_arr), rows_ref, quiet_above=user_top)
+        poles, ref_poles = _poles_at(both, orders_arr), _poles_at(both, ref_arr)
+    else:
+        poles = poles_over(orders_arr, rows_user)
+        ref_poles = poles_over(ref_arr, rows_ref, quiet_above=0)
+    ref_used = ref_poles.meta.get("orders_used", ref_arr.tolist() if ref_arr is not None
+                                  else orders_arr.tolist())
     stab = stabilization(poles, freq_range=freq_range, **(stabilization_options or {}))
-    modes = select_modes(stab, frequencies=frequencies, **(selection_options or {}))
+    ref_stab = stab if ref_poles is poles else stabilization(
+        ref_poles, freq_range=freq_range, **(stabilization_options or {}))
+    modes = select_modes(ref_stab, frequencies=frequencies, **(selection_options or {}))
     if modes.n_modes:
-        modes = _with_uncertainty(rec, modes, n_block_rows, ref_channels,
-                                  poles.meta.get("orders_used", orders_arr.tolist()))
+        modes = _with_uncertainty(rec, modes, rows_ref, ref_channels, ref_used)
+    reference = None
+    if ref_poles is not poles:
+        modes, reference = _asked_orders_modes(rec, modes, stab, selection_options, rows_user,
+                                               ref_channels, ref_used, orders_arr)
+        # the orders asked, as the user sees them in the diagram; the reference's in settings
+        reference["orders_note"] = ref_poles.meta.get("orders_note", "")
+        modes = modes.with_(meta={**modes.meta, **{
+            k: poles.meta[k] for k in ("orders_requested", "orders_used", "orders_note")
+            if k in poles.meta}})
     zoom = None
     if (half_rate and isinstance(decimation, str) and freq_range is None
             and frequencies is None and rows_rule != "given"):
@@ -272,8 +329,77 @@ def _state_space(record, method, orders, freq_range, frequencies, n_block_rows, 
     extra = {"decimation": int(q), "decimation_rule": q_rule, "fs_used": rec.fs,
              "n_block_rows": int(n_block_rows), "block_rows_rule": rows_rule,
              "ref_channels": None if ref_channels is None else list(ref_channels),
-             "ref_channels_rule": refs_rule, "zoom": zoom}
+             "ref_channels_rule": refs_rule, "zoom": zoom, "reference": reference}
     return modes, stab, q, extra
+
+
+def _reference_orders(reference_orders, orders_arr, frequencies):
+    """The orders whose stable poles decide the modes (see :func:`identify`), or None when
+    they are the orders asked (or the modes are picked by hand)."""
+    if reference_orders is None or frequencies is not None:
+        return None
+    if isinstance(reference_orders, str):
+        check_option(reference_orders, ("default",), "reference_orders")
+        ref = check_orders(DEFAULT_ORDERS)
+    else:
+        ref = check_orders(reference_orders)
+    return None if np.array_equal(ref, orders_arr) else ref
+
+
+def _poles_at(poles: PoleSet, orders) -> PoleSet:
+    """The poles of some of the orders of a PoleSet, with its meta for those orders."""
+    orders = np.asarray(orders)
+    keep = np.isin(poles.orders, orders)
+    sub = poles.select(keep)
+    meta = dict(poles.meta)
+    used = [int(o) for o in meta.get("orders_used", orders.tolist()) if o in set(orders.tolist())]
+    meta["orders_requested"] = [int(o) for o in orders]
+    meta["orders_used"] = used
+    if len(used) == orders.size:
+        meta["orders_note"] = ""
+    return PoleSet(sub.poles, sub.shapes, sub.orders, sub.channels, sub.method,
+                   sub.indicators, meta)
+
+
+def _asked_orders_modes(rec, modes, stab, selection_options, rows, ref_channels, ref_used,
+                        orders_arr):
+    """The modes of the reference orders, and as 'uncertain' those that only the orders
+    asked find (same frequency within 2 %, or within 5 % with a MAC of 0.95 or more, is the
+    same mode).  Returns ``(modes, summary)``."""
+    asked = select_modes(stab, **(selection_options or {}))
+    summary = {"orders": [int(ref_used[0]), int(ref_used[-1])] if ref_used else [],
+               "rule": ("the modes come from the stable poles of the reference orders, so "
+                        "that they do not hang on the orders asked; modes that only the "
+                        "orders asked find are added as 'uncertain'"),
+               "added_hz": []}
+    new = [m for m in range(asked.n_modes) if not _same_mode(modes, asked, m)]
+    if not new:
+        return modes, summary
+    added = asked.select(np.array(new))
+    used = stab.meta.get("orders_used", orders_arr.tolist())
+    added = _with_uncertainty(rec, added, rows, ref_channels, used)
+    lo, hi = (int(ref_used[0]), int(ref_used[-1])) if ref_used else (0, 0)
+    why = [f"found by the orders asked ({r[0]}..{r[2]}), not by the reference orders "
+           f"{lo}..{hi}: it hangs on the model orders" for r in added.meta.get(
+               "order_range", [[0, 0, 0]] * added.n_modes)]
+    reasons = ["; ".join(v for v in (w, r) if v)
+               for w, r in zip(why, added.meta.get("quality_reasons", [""] * added.n_modes))]
+    quality = tuple("suspect" if q == "suspect" else "uncertain" for q in added.quality)
+    added = added.with_(quality=quality, meta={**added.meta, "quality_reasons": reasons})
+    summary["added_hz"] = [float(v) for v in added.frequency_hz]
+    return _concat_modes(modes, added), summary
+
+
+def _same_mode(modes, other, m) -> bool:
+    """Whether mode ``m`` of ``other`` is one of ``modes`` (within 2 % in frequency, or 5 %
+    with a MAC of 0.95 or more)."""
+    if modes.n_modes == 0:
+        return False
+    fz = other.frequency_hz[m]
+    df = np.abs(modes.frequency_hz / fz - 1)
+    mac = modes.mac(other.shapes[:, [m]])[:, 0]
+    return bool(np.any(df <= _ZOOM_SAME_DF) or np.any((df <= _ZOOM_NEAR_DF)
+                                                      & (mac >= _ZOOM_SAME_MAC)))
 
 
 #: the half-rate pass is skipped when the largest order used gives at least this many orders
@@ -333,12 +459,8 @@ def _zoom_pass(rec, method, orders_arr, modes, f_low, ref_channels, opts,
         fz = found.frequency_hz[m]
         if found.quality[m] != "certain" or fz >= edge:
             continue
-        if modes.n_modes:
-            df = np.abs(modes.frequency_hz / fz - 1)
-            mac = modes.mac(found.shapes[:, [m]])[:, 0]
-            if np.any(df <= _ZOOM_SAME_DF) or np.any((df <= _ZOOM_NEAR_DF)
-                                                     & (mac >= _ZOOM_SAME_MAC)):
-                continue
+        if _same_mode(modes, found, m):
+            continue
         new.append(m)
     if not new:
         return modes, summary
@@ -488,7 +610,8 @@ def _clean(record, min_channels):
 def run_identification(record: Record, method: str = "ssi-cov", *, orders=range(2, 121, 2),
                        freq_range=None, frequencies=None, n_block_rows=None, ref_channels=None,
                        stabilization_options=None, selection_options=None, progress=None,
-                       decimation="auto", half_rate: bool = True, **method_options):
+                       decimation="auto", half_rate: bool = True,
+                       reference_orders="default", **method_options):
     """:func:`identify`, returning ``(modes, stabilised PoleSet or None)`` (for the CLI figure).
 
     The whole identification runs with one BLAS thread (:func:`single_blas_thread`: its
@@ -527,7 +650,8 @@ def run_identification(record: Record, method: str = "ssi-cov", *, orders=range(
                                              n_block_rows, ref_channels, stabilization_options,
                                              selection_options, progress, decimation, band,
                                              method_options, record.channels,
-                                             half_rate=bool(half_rate))
+                                             half_rate=bool(half_rate),
+                                             reference_orders=reference_orders)
         extra["band"] = band
     if scales is not None:
         modes = _unscale_shapes(modes, scales)

@@ -82,23 +82,52 @@ def test_other_setups_same_modes_at_every_order_range(htc_dir, setup):
         assert max(got) / min(got) - 1 < 0.005, (setup, f, got)
 
 
-def test_setup4_faint_mode_at_low_orders_is_uncertain(htc_dir):
-    """Setup 4 at 2:60: the 1.29 Hz mode comes from the half-rate pass, flagged
-    'uncertain' with the reason; at 2:120 and 2:200 the full-rate pass finds it itself."""
+def test_setup4_faint_mode_at_low_orders(htc_dir):
+    """Setup 4 at 2:60: the 1.29 Hz mode, which at 40 Hz has no pole below order 56, is
+    'certain' from the reference orders 2:120 (its poles there, not at the orders asked).
+    Without the reference orders (``reference_orders=None``) the half-rate pass finds it,
+    flagged 'uncertain' with the reason; without that pass either, the orders 2:60 at
+    40 Hz miss it."""
     ms = _modes(htc_dir, 4, top=60)
     j, fm = _nearest(ms, 1.2866)
-    assert ms.quality[j] == "uncertain"
-    assert "decimated to 20 Hz" in ms.meta["quality_reasons"][j]
-    zoom = ms.meta["settings"]["zoom"]
+    assert abs(fm / 1.2866 - 1) < 0.005 and ms.quality[j] == "certain"
+    assert ms.meta["settings"]["reference"]["orders"] == [2, 120]
+    rec = load_htc(htc_dir, 4)
+    own = identify(rec, orders=range(2, 61, 2), reference_orders=None)
+    j, fm = _nearest(own, 1.2866)
+    assert own.quality[j] == "uncertain"
+    assert "decimated to 20 Hz" in own.meta["quality_reasons"][j]
+    zoom = own.meta["settings"]["zoom"]
     assert zoom["fs"] == 20.0 and any(abs(v / fm - 1) < 1e-9 for v in zoom["added_hz"])
-    for top in (120, 200):
-        ms = _modes(htc_dir, 4, top=top)
-        j, fm = _nearest(ms, 1.2866)
-        assert "decimated" not in ms.meta["quality_reasons"][j], (top, ms.quality[j])
-    # without the pass the orders 2:60 at 40 Hz miss it
-    off = identify(load_htc(htc_dir, 4), orders=range(2, 61, 2), half_rate=False)
+    off = identify(rec, orders=range(2, 61, 2), half_rate=False, reference_orders=None)
     assert off.meta["settings"]["zoom"] is None
     assert np.min(np.abs(off.frequency_hz / 1.2866 - 1)) > 0.02, off.frequency_hz
+
+
+@pytest.mark.parametrize("setup", [1, 2, 3, 4])
+def test_certain_modes_do_not_hang_on_the_orders(htc_dir, setup):
+    """Each setup at orders 2:60, 2:120 and 2:200: the same 'certain' modes, to rounding
+    (they come from the stable poles of the reference orders 2:120 whatever the orders
+    asked), and every mode that not all three ranges report is 'uncertain' or 'suspect',
+    the orders that found it named in its reason.
+
+    Measured: setup 1 gives the seven consensus modes and 9.276 Hz 'certain' at every
+    range (before, 11.69 Hz was 'certain' at 2:60 only and 9.28 Hz 'uncertain' at 2:200);
+    the orders 2:60 add 11.69 Hz as 'uncertain'.
+    """
+    sets = [_modes(htc_dir, setup, top=top) for top in ORDER_RANGES]
+    sure = [ms.frequency_hz[np.array(ms.quality) == "certain"] for ms in sets]
+    for top, f in zip(ORDER_RANGES[1:], sure[1:]):
+        assert f.size == sure[0].size and np.allclose(f, sure[0], rtol=1e-6), (
+            setup, top, f.round(3), sure[0].round(3))
+    assert sure[0].size >= 7
+    for top, ms in zip(ORDER_RANGES, sets):
+        for m in range(ms.n_modes):
+            everywhere = all(np.any(np.abs(o.frequency_hz / ms.frequency_hz[m] - 1) < 0.005)
+                             for o in sets)
+            if not everywhere:
+                assert ms.quality[m] in ("uncertain", "suspect"), (setup, top, m)
+                assert ms.meta["quality_reasons"][m], (setup, top, m)
 
 
 @pytest.mark.parametrize("method", ["ssi-cov", "ssi-data", "era"])
@@ -181,11 +210,13 @@ def test_fdd_defaults_setup1(htc_dir):
 def test_cli_same_modes_at_three_order_ranges(htc_dir, setup, tmp_path, capsys):
     """`oma identify dheritaK.asc --fs 40 --orders 2:N` for N = 60, 120, 200, as a user
     runs it: the seven consensus modes within 0.5 % in the JSON at every range, each
-    mode with its std, MPC, quality, quality_reason and damping_quality."""
+    mode with its std, MPC, quality, quality_reason and damping_quality, and the same
+    'certain' modes at the three ranges."""
     import json
 
     from oma.cli import main
 
+    sure = []
     for top in ORDER_RANGES:
         out = tmp_path / f"m{top}.json"
         rc = main(["identify", str(htc_dir / f"dherita{setup}.asc"), "--fs", "40",
@@ -198,6 +229,9 @@ def test_cli_same_modes_at_three_order_ranges(htc_dir, setup, tmp_path, capsys):
             assert abs(f[j] / c - 1) < 0.005, (setup, top, c, f.round(4))
             m = modes[j]
             assert m["quality"] in ("certain", "uncertain") and m["frequency_std"] > 0
+        sure.append(np.array([m["frequency_hz"] for m in modes if m["quality"] == "certain"]))
+    for f in sure[1:]:
+        assert f.size == sure[0].size and np.allclose(f, sure[0], rtol=1e-6), (setup, sure)
             assert {"mpc", "quality_reason", "damping_quality"} <= set(m)
     capsys.readouterr()
 

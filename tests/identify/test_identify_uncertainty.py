@@ -3,8 +3,9 @@
 - Coverage: 20 seeded 5-min records of the 5-DOF chain; the intervals f +- 2 std and
   zeta +- 2 std (jackknife over 8 segments and the spread over orders) hold the true
   value in at least 90 % of the 100 (mode, record) pairs, each for frequency and damping.
-  Measured: 97 % (frequency) and 98 % (damping); one record (seed 102) does not find the
-  27 Hz mode at these orders (its poles are stable in frequency but drift in damping).
+  Measured: 100 % (frequency) and 99 % (damping), every mode found (the modes come from
+  the reference orders 2:120; deciding on the orders 2:40 asked, ``reference_orders=None``,
+  gives 98 % / 98 %).
 - Order ranges: the same modes (0.2 %) at orders 2:20 (the smallest range that holds the
   five modes with the noise poles) up to 2:80, on the chain and the beam with two close modes.
 - ModalSet: the new per-mode fields survive JSON and HDF5 and old files without them load.
@@ -35,7 +36,7 @@ def test_uncertainty_intervals_cover_the_truth():
         for j in range(5):
             i = int(np.argmax(mac[:, j]))
             if abs(ms.frequency_hz[i] / truth.frequency_hz[j] - 1) > 0.01 or mac[i, j] < 0.9:
-                missed += 1       # seed 102 misses 27 Hz: its poles drift in damping
+                missed += 1
                 continue
             assert np.isfinite(ms.frequency_std[i]) and ms.frequency_std[i] > 0
             assert np.isfinite(ms.damping_std[i]) and ms.damping_std[i] > 0
@@ -48,12 +49,14 @@ def test_uncertainty_intervals_cover_the_truth():
     assert np.mean(hits_z) >= 0.9, np.mean(hits_z)
 
 
+@pytest.mark.parametrize("reference", ["default", None])
 @pytest.mark.parametrize("case", ["chain", "beam"])
-def test_same_modes_at_every_order_range(case, chain_case, beam_case):
+def test_same_modes_at_every_order_range(case, reference, chain_case, beam_case):
+    """Also when the modes are decided on the orders asked (``reference_orders=None``)."""
     rec, truth = {"chain": chain_case, "beam": beam_case}[case]
     sets = {}
     for top in (20, 40, 80):
-        sets[top] = identify(rec, orders=range(2, top + 1, 2))
+        sets[top] = identify(rec, orders=range(2, top + 1, 2), reference_orders=reference)
         assert sets[top].n_modes == truth.n_modes, (top, sets[top])
         assert all(q == "certain" for q in sets[top].quality), (
             top, sets[top].quality, sets[top].meta["quality_reasons"])
