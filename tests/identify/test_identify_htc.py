@@ -229,10 +229,10 @@ def test_cli_same_modes_at_three_order_ranges(htc_dir, setup, tmp_path, capsys):
             assert abs(f[j] / c - 1) < 0.005, (setup, top, c, f.round(4))
             m = modes[j]
             assert m["quality"] in ("certain", "uncertain") and m["frequency_std"] > 0
+            assert {"mpc", "quality_reason", "damping_quality"} <= set(m)
         sure.append(np.array([m["frequency_hz"] for m in modes if m["quality"] == "certain"]))
     for f in sure[1:]:
         assert f.size == sure[0].size and np.allclose(f, sure[0], rtol=1e-6), (setup, sure)
-            assert {"mpc", "quality_reason", "damping_quality"} <= set(m)
     capsys.readouterr()
 
 
