@@ -37,6 +37,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 ORDERS = (2, 41, 2)
+#: the modes decided on the orders 2..40 themselves (identify's reference orders 2..120
+#: would cost several times more per record: the benchmark measures the monitor's machinery)
+OPTIONS = {"orders": range(*ORDERS), "reference_orders": None}
 
 
 def _generator():
@@ -81,7 +84,7 @@ def driver(args) -> int:
 
     t0 = time.perf_counter()
     res = run(paths, out=Path(args.out), temperature=Path(args.folder) / "temperature.csv",
-              workers=args.workers, identify_options={"orders": range(*ORDERS)}, report=False,
+              workers=args.workers, identify_options=dict(OPTIONS), report=False,
               train_records=max(8, len(paths) // 4), progress=progress)
     wall = time.perf_counter() - t0
     from oma.monitor.store import read_parts
@@ -117,7 +120,7 @@ def paired(args) -> int:
     from oma.monitor import dask_client, identify_record
     from oma.monitor.execute import warm_workers
 
-    opts = {"orders": range(*ORDERS)}
+    opts = dict(OPTIONS)
     paths = [str(p) for p in sorted(Path(args.folder).glob("*.csv.gz"))[: args.n]]
     identify_record(paths[0], "ssi-cov", opts)
     here, there = [], []
@@ -152,7 +155,7 @@ def _big_record_cost(gen, tmp: Path) -> tuple[float, float]:
     gen._csv_gz(rec, path)
     before = _rss_mb()
     t = time.perf_counter()
-    res = identify_record(str(path), "ssi-cov", {"orders": range(*ORDERS)})
+    res = identify_record(str(path), "ssi-cov", dict(OPTIONS))
     sec = time.perf_counter() - t
     if res["error"]:
         raise RuntimeError(res["error"])
@@ -186,11 +189,11 @@ def main(argv=None) -> int:
         print(f"generated {a.records} records of {a.duration:g} s x 6 channels at 50 Hz in "
               f"{time.perf_counter() - t:.1f} s", flush=True)
         paths = [str(x) for x in info["records"]]
-        identify_record(paths[0], "ssi-cov", {"orders": range(*ORDERS)})  # warm: imports
+        identify_record(paths[0], "ssi-cov", dict(OPTIONS))  # warm: imports
         load0 = os.getloadavg()[0]
         t = time.perf_counter()
         c = time.process_time()
-        ser = [identify_record(x, "ssi-cov", {"orders": range(*ORDERS)}) for x in paths]
+        ser = [identify_record(x, "ssi-cov", dict(OPTIONS)) for x in paths]
         serial = len(paths) / (time.perf_counter() - t)
         serial_all = (time.process_time() - c) / len(ser)
         serial_cpu = sum(r["cpu_seconds"] for r in ser) / len(ser)

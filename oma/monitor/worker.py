@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import sys
+import threading
 import time
 import warnings
 from pathlib import Path
@@ -114,7 +115,7 @@ def identify_record(path, method: str = "ssi-cov", identify_options=None,
         ``path``, ``record`` (file name), ``start`` (datetime or None),
         ``start_source``, ``channels`` (the file's channels), ``fs`` (Hz),
         ``duration_s``, ``error`` ('' or why it failed), ``notes``, ``seconds``
-        (wall time), ``cpu_seconds`` (CPU time of the calling thread),
+        (wall time), ``cpu_seconds`` (CPU time of the calling thread; in the main thread, of the process, with the threads the identification starts),
         ``worker`` (process id), ``worker_rss_mb`` (its peak
         resident memory so far, MB) and per mode the lists
         ``frequency_hz``, ``damping_ratio``, ``frequency_std``,
@@ -122,7 +123,11 @@ def identify_record(path, method: str = "ssi-cov", identify_options=None,
         ``shape_im`` (flattened mode-major, ``n_modes x n_channels``).
     """
     t_begin = time.perf_counter()
-    c_begin = time.thread_time()
+    # in a worker's thread its own CPU time; in the main thread the process's, which
+    # includes the threads the identification starts there (see oma.identify._common)
+    cpu_clock = (time.process_time if threading.current_thread() is threading.main_thread()
+                 else time.thread_time)
+    c_begin = cpu_clock()
     path = str(path)
     name = Path(path).name
     from ..io import read
@@ -203,7 +208,7 @@ def identify_record(path, method: str = "ssi-cov", identify_options=None,
                quality=quality, shape_re=shapes.real.T.ravel().tolist(),
                shape_im=shapes.imag.T.ravel().tolist(), notes="; ".join(notes),
                seconds=time.perf_counter() - t_begin, worker_rss_mb=_peak_rss_mb(),
-               cpu_seconds=time.thread_time() - c_begin)
+               cpu_seconds=cpu_clock() - c_begin)
     return res
 
 
