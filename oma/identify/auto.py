@@ -382,6 +382,12 @@ def _asked_orders_modes(rec, modes, stab, selection_options, rows, ref_channels,
     why = [f"found by the orders asked ({r[0]}..{r[2]}), not by the reference orders "
            f"{lo}..{hi}: it hangs on the model orders" for r in added.meta.get(
                "order_range", [[0, 0, 0]] * added.n_modes)]
+    return _added_as_uncertain(modes, added, why, summary)
+
+
+def _added_as_uncertain(modes, added, why, summary):
+    """``modes`` with ``added`` ('uncertain' unless 'suspect', each reason led by ``why``),
+    and ``summary`` with the frequencies added."""
     reasons = ["; ".join(v for v in (w, r) if v)
                for w, r in zip(why, added.meta.get("quality_reasons", [""] * added.n_modes))]
     quality = tuple("suspect" if q == "suspect" else "uncertain" for q in added.quality)
@@ -471,12 +477,7 @@ def _zoom_pass(rec, method, orders_arr, modes, f_low, ref_channels, opts,
     why = [f"found only with the record decimated to {rz.fs:g} Hz (the same orders over "
            f"0..{edge:.3g} Hz, orders {r[0]}..{r[2]}); the orders at {rec.fs:g} Hz do not "
            "resolve it: raise the orders to confirm" for r in rng]
-    reasons = ["; ".join(v for v in (w, r) if v)
-               for w, r in zip(why, added.meta.get("quality_reasons", [""] * added.n_modes))]
-    quality = tuple("suspect" if q == "suspect" else "uncertain" for q in added.quality)
-    added = added.with_(quality=quality, meta={**added.meta, "quality_reasons": reasons})
-    summary["added_hz"] = [float(v) for v in added.frequency_hz]
-    return _concat_modes(modes, added), summary
+    return _added_as_uncertain(modes, added, why, summary)
 
 
 def _concat_modes(a: ModalSet, b: ModalSet) -> ModalSet:
