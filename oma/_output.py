@@ -24,11 +24,9 @@ Nothing here changes process-wide state.
 from __future__ import annotations
 
 import datetime as _dt
-import hashlib
 import json
 import math
 import os
-import socket
 import stat
 import tempfile
 from contextlib import contextmanager
@@ -294,6 +292,8 @@ def dumps_strict(obj, **kwargs) -> str:
 
 # ----------------------------------------------------------------------------- report folders
 def _sha256(path: Path) -> str:
+    import hashlib          # here: not on the path of a command that writes no report
+
     h = hashlib.sha256()
     with open(path, "rb") as fh:
         for block in iter(lambda: fh.read(1 << 20), b""):
@@ -357,6 +357,8 @@ class ReportFolder:
         return self.root / LOCK_NAME
 
     def _acquire(self) -> None:
+        import socket
+
         lock = self._lock_path()
         info = {"pid": os.getpid(), "host": socket.gethostname(),
                 "time": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")}

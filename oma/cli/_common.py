@@ -25,6 +25,7 @@ keyword arguments of :func:`oma.io.read` by :func:`read_kwargs`.
 from __future__ import annotations
 
 import argparse
+import functools
 import logging
 import re
 import sys
@@ -503,20 +504,25 @@ class Progress:
 _ADVICE_KEYS = ("time_column", "fill_gaps", "resample", "member", "variable", "dataset", "group",
                 "format", "decimal", "delimiter", "channels", "units", "sensitivity", "layout",
                 "inputs", "time_unit", "max_bytes", "allow_external")
-_ADVICE = [
-    ("resample", re.compile(r"\bresample=True\b"), "--resample"),
-    ("fs", re.compile(r"\b(?:read\([^)]*\bfs=([0-9.]+)\))"), r"--fs \1"),
-    ("fs", re.compile(r"\bfs=<Hz>"), "--fs HZ"),
-    ("fs", re.compile(r"\bfs=([0-9][0-9.]*)"), r"--fs \1"),
-    ("fs", re.compile(r"\bfs=(?=[\s,;.)]|$)"), "--fs HZ"),
-    ("frequencies", re.compile(r"\bfrequencies=\[([^\]]*)\]"),
-     lambda m: "--frequencies " + ",".join(v.strip() for v in m.group(1).split(","))),
-] + [
-    (key, re.compile(r"\b(" + key + r")=(\'[^\']*\'|\"[^\"]*\"|<[^>]*>|[^\s,;)]+)?"),
-     lambda m: "--" + m.group(1).replace("_", "-")
-     + ((" " + m.group(2).strip("'\"")) if m.group(2) else ""))
-    for key in _ADVICE_KEYS
-]
+
+
+@functools.lru_cache(maxsize=1)
+def _advice():
+    """(keyword, pattern, replacement) of :func:`cli_advice`, compiled on first use."""
+    return [
+        ("resample", re.compile(r"\bresample=True\b"), "--resample"),
+        ("fs", re.compile(r"\b(?:read\([^)]*\bfs=([0-9.]+)\))"), r"--fs \1"),
+        ("fs", re.compile(r"\bfs=<Hz>"), "--fs HZ"),
+        ("fs", re.compile(r"\bfs=([0-9][0-9.]*)"), r"--fs \1"),
+        ("fs", re.compile(r"\bfs=(?=[\s,;.)]|$)"), "--fs HZ"),
+        ("frequencies", re.compile(r"\bfrequencies=\[([^\]]*)\]"),
+         lambda m: "--frequencies " + ",".join(v.strip() for v in m.group(1).split(","))),
+    ] + [
+        (key, re.compile(r"\b(" + key + r")=(\'[^\']*\'|\"[^\"]*\"|<[^>]*>|[^\s,;)]+)?"),
+         lambda m: "--" + m.group(1).replace("_", "-")
+         + ((" " + m.group(2).strip("'\"")) if m.group(2) else ""))
+        for key in _ADVICE_KEYS
+    ]
 
 
 def cli_advice(message: str, options=None) -> str:
@@ -527,7 +533,7 @@ def cli_advice(message: str, options=None) -> str:
     that are options of the command are rephrased, so an error never prescribes
     an option the command does not have.
     """
-    for key, pattern, repl in _ADVICE:
+    for key, pattern, repl in _advice():
         if options is not None and "--" + key.replace("_", "-") not in options:
             continue
         message = pattern.sub(repl, message)

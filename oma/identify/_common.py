@@ -315,7 +315,7 @@ def welch_psd(data: np.ndarray, fs: float, nperseg: int, *, detrend=False):
     w = 0.5 - 0.5 * np.cos(2 * np.pi * np.arange(nperseg) / nperseg)   # periodic Hann
     windows = np.lib.stride_tricks.sliding_window_view(data, nperseg, axis=1)
     acc = np.zeros((data.shape[0], nperseg // 2 + 1))
-    per = max(1, (1 << 20) // max(data.shape[0] * nperseg, 1))      # segments per batch
+    per = max(1, (1 << 18) // max(data.shape[0] * nperseg, 1))      # segments per batch
     for a in range(0, n_seg, per):
         seg = windows[:, np.arange(a, min(n_seg, a + per)) * step]      # (ch, s, nperseg)
         if detrend == "constant":
@@ -349,35 +349,33 @@ def peaks_by_prominence(x: np.ndarray, prominence: float) -> np.ndarray:
     n = x.size
     if n < 3:
         return np.zeros(0, dtype=np.int64)
-    # candidates: a rise into a sample, then a flat run (possibly empty) and a fall
-    up = np.flatnonzero(x[1:-1] > x[:-2]) + 1
-    xs = x.tolist()           # plain floats: the scans below are pure Python
-    peaks = []
-    last = 0
-    for i in up.tolist():
-        if i < last:
-            continue
-        ahead = i + 1
-        while ahead < n - 1 and xs[ahead] == xs[i]:
-            ahead += 1
-        if xs[ahead] < xs[i]:
-            peaks.append((i + ahead - 1) // 2)
-        last = ahead
-    keep = []
-    for p in peaks:
-        v = xs[p]
-        lmin = v
-        k = p - 1
-        while k >= 0 and xs[k] <= v:      # down to the first higher sample (or the start)
-            if xs[k] < lmin:
-                lmin = xs[k]
-            k -= 1
-        rmin = v
-        k = p + 1
-        while k < n and xs[k] <= v:
-            if xs[k] < rmin:
-                rmin = xs[k]
-            k += 1
-        if v - max(lmin, rmin) >= prominence:
-            keep.append(p)
-    return np.asarray(keep, dtype=np.int64)
+    # runs of equal samples: a run above the runs on both sides is a peak, at its middle
+    starts = np.concatenate(([0], np.flatnonzero(x[1:] != x[:-1]) + 1))
+    vals = x[starts]
+    k = np.flatnonzero((vals[1:-1] > vals[:-2]) & (vals[1:-1] > vals[2:])) + 1
+    if k.size == 0:
+        return np.zeros(0, dtype=np.int64)
+    peaks = (starts[k] + starts[k + 1] - 1) // 2
+    # between two neighbouring peaks the samples fall, then rise: the base on a side is
+    # the lowest valley between the peak and the nearest strictly higher peak (or the end)
+    valley = np.minimum.reduceat(x, peaks).tolist()     # min over [peak_j, peak_j+1)
+    v = x[peaks].tolist()
+    m = len(v)
+    left = [0.0] * m
+    stack: list[tuple[float, float]] = []               # (peak value, lowest since the one below)
+    for j in range(m):
+        low = float(x[:peaks[0] + 1].min()) if j == 0 else valley[j - 1]
+        while stack and stack[-1][0] <= v[j]:
+            low = min(low, stack.pop()[1])
+        left[j] = low
+        stack.append((v[j], low))
+    right = [0.0] * m
+    stack = []
+    for j in range(m - 1, -1, -1):
+        low = valley[j]
+        while stack and stack[-1][0] <= v[j]:
+            low = min(low, stack.pop()[1])
+        right[j] = low
+        stack.append((v[j], low))
+    prom = np.asarray(v) - np.maximum(left, right)
+    return peaks[prom >= prominence].astype(np.int64)

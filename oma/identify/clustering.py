@@ -83,12 +83,35 @@ def cluster_poles(poles: PoleSet, *, freq_tol: float = 0.01, min_mac: float = 0.
         labels[stable] = 0
         return labels
     f = poles.frequency_hz[stable]
-    df = np.abs(f[:, None] - f[None, :]) / np.maximum(f[:, None], f[None, :])
-    mac = _mac_pairs(poles.shapes[:, stable])
-    d = np.maximum(df / freq_tol, (1 - mac) / max(1 - min_mac, 1e-9))
-    np.fill_diagonal(d, 0.0)
-    d = 0.5 * (d + d.T)
-    labels[stable] = complete_linkage_labels(d, 1.0)
+    # complete linkage never joins poles more than freq_tol apart: cluster each run of
+    # poles whose neighbours in frequency lie within freq_tol on its own (the same labels,
+    # a fraction of the pairs)
+    by_f = np.argsort(f, kind="stable")
+    fs_ = f[by_f]
+    gap = np.abs(np.diff(fs_)) / np.maximum(np.maximum(fs_[1:], fs_[:-1]), 1e-300) > freq_tol
+    cuts = np.flatnonzero(gap) + 1
+    sub = np.full(stable.size, -1, dtype=np.int64)
+    base = 0
+    for run in np.split(by_f, cuts):
+        run = np.sort(run)                      # record order inside a run (tie breaks)
+        if run.size == 1:
+            sub[run] = base
+            base += 1
+            continue
+        fr = f[run]
+        df = np.abs(fr[:, None] - fr[None, :]) / np.maximum(fr[:, None], fr[None, :])
+        mac = _mac_pairs(poles.shapes[:, stable[run]])
+        d = np.maximum(df / freq_tol, (1 - mac) / max(1 - min_mac, 1e-9))
+        np.fill_diagonal(d, 0.0)
+        d = 0.5 * (d + d.T)
+        lab = complete_linkage_labels(d, 1.0)
+        sub[run] = lab + base
+        base += int(lab.max()) + 1
+    # numbered by each cluster's first member, as one complete linkage of all the poles
+    _, first = np.unique(sub, return_index=True)
+    rank = np.empty(first.size, dtype=np.int64)
+    rank[np.argsort(sub[np.sort(first)])] = np.arange(first.size)
+    labels[stable] = rank[sub]
     return labels
 
 
@@ -136,8 +159,9 @@ def complete_linkage_labels(d: np.ndarray, t: float) -> np.ndarray:
         d[j], d[:, j] = np.inf, np.inf
         nd[j] = np.inf
         owner[owner == j] = i
-        stale = np.flatnonzero(np.isfinite(nd) & ((nn == i) | (nn == j)))
-        stale = np.union1d(stale, [i])
+        stale = np.isfinite(nd) & ((nn == i) | (nn == j))
+        stale[i] = True
+        stale = np.flatnonzero(stale)
         nn[stale] = np.argmin(d[stale], axis=1)
         nd[stale] = d[stale, nn[stale]]
     _, labels = np.unique(owner, return_inverse=True)
@@ -208,13 +232,8 @@ def select_modes(poles: PoleSet, *, frequencies=None, freq_tol: float = 0.01,
     clusters = []
     for lab in np.unique(labels[labels >= 0]):
         idx = np.flatnonzero(labels == lab)
-        med = np.median(f_all[idx])
         # one pole per order: the nearest to the median frequency
-        keep = []
-        for o in np.unique(poles.orders[idx]):
-            io = idx[poles.orders[idx] == o]
-            keep.append(io[np.argmin(np.abs(f_all[io] - med))])
-        clusters.append(np.array(keep))
+        clusters.append(_one_per_order(idx, poles, np.median(f_all[idx]), f_all))
     clusters = _merge(clusters, poles, freq_tol, min_mac)
     all_orders = np.unique(poles.orders)
     if frequencies is None:
@@ -323,7 +342,7 @@ def _frequency_stable(poles, chosen, all_orders, freq_tol, min_mac, min_poles):
         idx = np.flatnonzero(labels == lab)
         if used[idx].any():
             continue
-        c = _one_per_order(idx, poles, np.median(f[idx]))
+        c = _one_per_order(idx, poles, np.median(f[idx]), f)
         if c.size < min_poles:
             continue
         med = float(np.median(f[c]))
@@ -350,44 +369,57 @@ def _frequency_stable(poles, chosen, all_orders, freq_tol, min_mac, min_poles):
     return out
 
 
-def _one_per_order(idx, poles, med):
-    keep = []
-    for o in np.unique(poles.orders[idx]):
-        io = idx[poles.orders[idx] == o]
-        keep.append(io[np.argmin(np.abs(poles.frequency_hz[io] - med))])
-    return np.array(keep)
+def _one_per_order(idx, poles, med, f=None):
+    """Of the poles ``idx``, the one nearest to ``med`` (Hz) at each order (the first on a
+    tie), in increasing order; ``f``: the poles' frequencies when already at hand."""
+    idx = np.asarray(idx)
+    f = poles.frequency_hz if f is None else f
+    o = poles.orders[idx]
+    s = np.lexsort((np.abs(f[idx] - med), o))      # by order, then distance (stable)
+    first = np.ones(s.size, dtype=bool)
+    first[1:] = o[s[1:]] != o[s[:-1]]
+    return idx[s[first]]
 
 
 def _merge(clusters, poles, freq_tol, min_mac):
+    """Merge neighbours in frequency (median within ``freq_tol``) whose shapes (at their
+    highest orders) match with ``min_mac``, one pair at a time, until none is left."""
     if len(clusters) < 2:
         return clusters
     f = poles.frequency_hz
+    ids = list(range(len(clusters)))
+    by_id = dict(enumerate(clusters))
+    med = {k: float(np.median(f[c])) for k, c in by_id.items()}
+    verdict: dict[tuple[int, int], bool] = {}     # pairs of unchanged clusters keep theirs
+
+    def joins(a, b):
+        key = (a, b)
+        if key not in verdict:
+            if abs(med[b] - med[a]) / med[b] > freq_tol:
+                verdict[key] = False
+            else:
+                ca, cb = by_id[a], by_id[b]
+                sa = poles.shapes[:, ca[np.argmax(poles.orders[ca])]]
+                sb = poles.shapes[:, cb[np.argmax(poles.orders[cb])]]
+                m = np.abs(np.vdot(sa, sb)) ** 2 / (np.vdot(sa, sa).real
+                                                     * np.vdot(sb, sb).real)
+                verdict[key] = bool(m >= min_mac)
+        return verdict[key]
+
     changed = True
     while changed:
         changed = False
-        meds = np.array([np.median(f[c]) for c in clusters])
-        order = np.argsort(meds)
-        clusters = [clusters[i] for i in order]
-        meds = meds[order]
-        for a in range(len(clusters) - 1):
-            b = a + 1
-            if abs(meds[b] - meds[a]) / meds[b] > freq_tol:
-                continue
-            sa = poles.shapes[:, clusters[a][np.argmax(poles.orders[clusters[a]])]]
-            sb = poles.shapes[:, clusters[b][np.argmax(poles.orders[clusters[b]])]]
-            m = np.abs(np.vdot(sa, sb)) ** 2 / (np.vdot(sa, sa).real * np.vdot(sb, sb).real)
-            if m >= min_mac:
-                both = np.concatenate([clusters[a], clusters[b]])
-                med = np.median(f[both])
-                keep = []
-                for o in np.unique(poles.orders[both]):
-                    io = both[poles.orders[both] == o]
-                    keep.append(io[np.argmin(np.abs(f[io] - med))])
-                clusters[a] = np.array(keep)
-                del clusters[b]
+        ids.sort(key=lambda k: med[k])
+        for a, b in zip(ids[:-1], ids[1:]):
+            if joins(a, b):
+                both = np.concatenate([by_id[a], by_id[b]])
+                new = max(by_id) + 1
+                by_id[new] = _one_per_order(both, poles, np.median(f[both]), f)
+                med[new] = float(np.median(f[by_id[new]]))
+                ids = [k for k in ids if k not in (a, b)] + [new]
                 changed = True
                 break
-    return clusters
+    return [by_id[k] for k in ids]
 
 
 def _manual(freqs, clusters, poles, search_tol, min_poles, freq_tol=0.01, min_mac=0.9):

@@ -817,7 +817,7 @@ def _finish_fast(src, fh, path, spec, enc, store, linenos, k0, t0):
 
 
 #: bytes of text parsed by numpy at a time (cut at a line break)
-_NUMPY_BLOCK = 8 << 20
+_NUMPY_BLOCK = 1 << 20
 _DATA_LINE = re.compile(rb"^[ \t]*[^#\s]", re.M)
 
 
@@ -858,7 +858,8 @@ def _parse_numpy(src: _Source, path, opts: dict, fs_hint=None) -> Raw:
             else:
                 text, rest = rest, b""
             if _DATA_LINE.search(text):
-                arr = np.loadtxt(io.StringIO(text.decode(enc)), **kw)
+                # bytes: a cell that is not ASCII is not a number either (-> _Fallback)
+                arr = np.loadtxt(io.BytesIO(text), **kw)
                 if arr.shape[1] != spec.ncol or np.isnan(arr).any():
                     raise _Fallback
                 tv = None

@@ -77,14 +77,24 @@ def decimate_fft(record: Record, q: int) -> Record:
                          f"least {30 * q})")
     x = np.asarray(record.data, dtype=float)
     # the filter's impulse response falls to ~1e-6 within a few periods of the taper's width
-    # (0.2 x the new Nyquist): 40 q samples of reflection hold it
-    pad = int(min(n - 1, 40 * q))
-    ext = np.concatenate([2 * x[:, :1] - x[:, pad:0:-1], x,
-                          2 * x[:, -1:] - x[:, -2:-pad - 2:-1]], axis=1)
-    nfft = fast_len(ext.shape[1])
-    spec = np.fft.rfft(ext, n=nfft, axis=1)
-    spec *= fft_lowpass_gain(np.fft.rfftfreq(nfft, d=1.0), 0.5 / q)[None, :]
-    y = np.fft.irfft(spec, n=nfft, axis=1)[:, pad:pad + n:q]
+    # (0.2 x the new Nyquist): 40 q samples of reflection hold it (a multiple of q, so that
+    # the samples kept are every q-th of the transform)
+    pad = int(min((n - 1) // q * q, 40 * q))
+    length = n + 2 * pad
+    nfft = fast_len(length)
+    if nfft % q:
+        nfft = q * fast_len(-(-length // q))
+    m = nfft // q
+    # nothing is left above the new Nyquist frequency: every q-th sample of the filtered
+    # signal is the inverse transform of the first m // 2 + 1 lines at length m, over q
+    gain = fft_lowpass_gain(np.fft.rfftfreq(nfft, d=1.0)[:m // 2 + 1], 0.5 / q) / q
+    y = np.empty((x.shape[0], (n + q - 1) // q))
+    for c in range(x.shape[0]):          # a channel at a time: its arrays stay in cache
+        xc = x[c]
+        ext = np.concatenate([2 * xc[:1] - xc[pad:0:-1], xc, 2 * xc[-1:] - xc[-2:-pad - 2:-1]])
+        spec = np.fft.rfft(ext, n=nfft)[:m // 2 + 1]
+        spec *= gain
+        y[c] = np.fft.irfft(spec, n=m)[pad // q:pad // q + y.shape[1]]
     return record.with_data(np.ascontiguousarray(y), fs=record.fs / q,
                             step={"step": "decimate", "q": q, "fs_before": record.fs,
                                   "filter": "spectral"})
