@@ -4,9 +4,8 @@ The statistical part comes from a delete-one-segment jackknife over the
 record (Efron 1982): the record is cut into k segments (8 by default), the
 lagged products of each segment are summed once, and for each j the
 correlations of the record without segment j, ``(S - S_j) / (N_lag - N_lag,j)``,
-give a block Hankel matrix whose SVD realises the system at one model order,
-the highest of the modes' median orders (each mode's median order is where its
-cluster sits; one eigen-decomposition per replicate).  Each mode is matched
+give a block Hankel matrix whose SVD realises the system at the model order
+where each mode sits (the median order of its cluster).  Each mode is matched
 to the nearest pole (frequency and MAC) of that replicate, and
 
     var_jack = (k - 1) / k * sum_j (theta_j - mean(theta))^2
@@ -71,6 +70,17 @@ def _segment_sums(y: np.ndarray, rows: np.ndarray, max_lag: int, k: int):
     return np.array(sums), np.array(counts, dtype=float)
 
 
+def _leading_left_vectors(h: np.ndarray, k: int) -> np.ndarray:
+    """The ``k`` leading left singular vectors of ``h`` (columns, by decreasing singular
+    value): from the symmetric eigenproblem of ``h h^T`` when ``h`` is wider than tall or
+    square (half the time of the SVD of a square Hankel matrix of a replicate), else by
+    :func:`~oma.identify.ssi._leading_svd`.  The signs are arbitrary, as an SVD's."""
+    if h.shape[0] > h.shape[1] or k >= h.shape[0]:
+        return _leading_svd(h, k + 10)[0][:, :k]
+    w, v = np.linalg.eigh(h @ h.T)
+    return v[:, ::-1][:, :k]
+
+
 @single_blas_thread()
 def jackknife_modes(record: Record, modes: ModalSet, *, n_block_rows: int, ref_channels=None,
                     orders=None, n_segments: int = JACKKNIFE_SEGMENTS):
@@ -127,24 +137,27 @@ def jackknife_modes(record: Record, modes: ModalSet, *, n_block_rows: int, ref_c
             o = int(ords_avail[np.argmin(np.abs(ords_avail - o))])
         mode_orders.append(max(o, 2))
     n_max = min(max(mode_orders), (i - 1) * n_ch, i * rows.size)
+    mode_orders = np.minimum(np.asarray(mode_orders), n_max)
+    orders_needed = sorted(set(mode_orders.tolist()))
     f_rep = np.full((k, modes.n_modes), np.nan)
     z_rep = np.full((k, modes.n_modes), np.nan)
     fm, shp = modes.frequency_hz, modes.shapes
 
     def replicate(j):
-        """Eigenpairs of segment j's replicate at the highest order a mode needs: one
-        eigen-decomposition (a mode's median order is where its cluster is; its pole
-        at the top order of the modes is as stable, the stabilisation kept it)."""
+        """Eigenpairs of segment j's replicate at each order a mode needs."""
         r = (s_tot - sums[j]) / (c_tot - counts[j])[:, None, None]
         h = block_hankel_from_lags(np.ascontiguousarray(r), i, i, 1)
-        u = _leading_svd(h, n_max + 10)[0][:, :n_max]
+        u = _leading_left_vectors(h, n_max)
         q_, r_ = np.linalg.qr(u[:-n_ch], mode="reduced")
         mm = q_.T @ u[n_ch:]
-        try:
-            a = np.linalg.solve(r_, mm)
-            return (u[:n_ch],) + tuple(np.linalg.eig(a))
-        except (np.linalg.LinAlgError, ValueError):
-            return None
+        out = {}
+        for o in orders_needed:
+            try:
+                a = np.linalg.solve(r_[:o, :o], mm[:o, :o])
+                out[o] = (u[:n_ch, :o],) + tuple(np.linalg.eig(a))
+            except (np.linalg.LinAlgError, ValueError):
+                continue
+        return out
 
     # the replicates are independent: two threads from the main thread (see _eig_workers)
     if _eig_workers(2 * _THREADED_FROM) > 1:
@@ -155,24 +168,24 @@ def jackknife_modes(record: Record, modes: ModalSet, *, n_block_rows: int, ref_c
     else:
         reps = [replicate(j) for j in range(k)]
     for j, rep in enumerate(reps):
-        if rep is None:
-            continue
-        c_o, mu, psi = rep
-        keep = mu.imag > 1e-12
-        lam = np.log(mu[keep]) * record.fs
-        phi = c_o @ psi[:, keep]
-        f = np.abs(lam) / (2 * np.pi)
-        z = -lam.real / np.abs(lam)
-        if f.size == 0:
-            continue
-        num = np.abs(phi.conj().T @ shp) ** 2
-        den = np.sum(np.abs(phi) ** 2, axis=0)[:, None] * np.sum(np.abs(shp) ** 2, axis=0)
-        mac = np.where(den > 0, num / np.where(den > 0, den, 1), 0.0)
-        for m in range(modes.n_modes):
-            df = np.abs(f - fm[m]) / fm[m]
-            b = int(np.argmin(df + (1 - mac[:, m])))
-            if df[b] <= 0.05 and mac[b, m] >= 0.8 and z[b] > 0:
-                f_rep[j, m], z_rep[j, m] = f[b], z[b]
+        for o, (c_o, mu, psi) in rep.items():
+            keep = mu.imag > 1e-12
+            lam = np.log(mu[keep]) * record.fs
+            phi = c_o @ psi[:, keep]
+            f = np.abs(lam) / (2 * np.pi)
+            z = -lam.real / np.abs(lam)
+            if f.size == 0:
+                continue
+            at = np.flatnonzero(mode_orders == o)
+            num = np.abs(phi.conj().T @ shp[:, at]) ** 2
+            den = np.sum(np.abs(phi) ** 2, axis=0)[:, None] * np.sum(np.abs(shp[:, at]) ** 2,
+                                                                     axis=0)
+            mac = np.where(den > 0, num / np.where(den > 0, den, 1), 0.0)
+            for col, m in enumerate(at):
+                df = np.abs(f - fm[m]) / fm[m]
+                b = int(np.argmin(df + (1 - mac[:, col])))
+                if df[b] <= 0.05 and mac[b, col] >= 0.8 and z[b] > 0:
+                    f_rep[j, m], z_rep[j, m] = f[b], z[b]
     found = np.mean(np.isfinite(f_rep), axis=0)
 
     return {"frequency_std": jackknife_std(f_rep), "damping_std": jackknife_std(z_rep),

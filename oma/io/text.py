@@ -858,8 +858,14 @@ def _parse_numpy(src: _Source, path, opts: dict, fs_hint=None) -> Raw:
             else:
                 text, rest = rest, b""
             if _DATA_LINE.search(text):
-                # bytes: a cell that is not ASCII is not a number either (-> _Fallback)
-                arr = np.loadtxt(io.BytesIO(text), **kw)
+                # bytes: a cell that is not ASCII is not a number either (-> _Fallback);
+                # a block without comments or quotes is parsed without looking for them
+                kb = dict(kw)
+                if b"#" not in text:
+                    kb["comments"] = None
+                if b'"' not in text:
+                    kb.pop("quotechar", None)
+                arr = np.loadtxt(io.BytesIO(text), **kb)
                 if arr.shape[1] != spec.ncol or np.isnan(arr).any():
                     raise _Fallback
                 tv = None
