@@ -278,7 +278,8 @@ def make_poleset(lam, shapes, orders_out, ind, channels, method, meta) -> PoleSe
                    ind, meta)
 
 
-def welch_psd(data: np.ndarray, fs: float, nperseg: int, *, detrend=False):
+def welch_psd(data: np.ndarray, fs: float, nperseg: int, *, detrend=False,
+              max_segments: int | None = None):
     """One-sided Welch PSD of each row, Hann window, half-overlapping segments (numpy only).
 
     The numbers of :func:`scipy.signal.welch` with ``nperseg``, ``axis=1`` and
@@ -295,6 +296,10 @@ def welch_psd(data: np.ndarray, fs: float, nperseg: int, *, detrend=False):
     nperseg : int
         Samples per segment (at most n_samples).
     detrend : False or 'constant'
+    max_segments : int, optional
+        Average at most this many of the half-overlapping segments, evenly spread
+        over the record (all of them by default): the cost of a long record stays
+        that of a short one where the spectrum's shape is all that is needed.
 
     Returns
     -------
@@ -311,13 +316,17 @@ def welch_psd(data: np.ndarray, fs: float, nperseg: int, *, detrend=False):
     if detrend not in (False, "constant"):
         raise ValueError(f"detrend={detrend!r} must be False or 'constant'")
     step = nperseg - nperseg // 2
-    n_seg = (n - nperseg) // step + 1
+    starts = np.arange((n - nperseg) // step + 1) * step
+    if max_segments is not None and starts.size > max_segments:
+        starts = starts[np.unique(np.linspace(0, starts.size - 1, int(max_segments))
+                                  .round().astype(int))]
+    n_seg = starts.size
     w = 0.5 - 0.5 * np.cos(2 * np.pi * np.arange(nperseg) / nperseg)   # periodic Hann
     windows = np.lib.stride_tricks.sliding_window_view(data, nperseg, axis=1)
     acc = np.zeros((data.shape[0], nperseg // 2 + 1))
     per = max(1, (1 << 18) // max(data.shape[0] * nperseg, 1))      # segments per batch
     for a in range(0, n_seg, per):
-        seg = windows[:, np.arange(a, min(n_seg, a + per)) * step]      # (ch, s, nperseg)
+        seg = windows[:, starts[a:a + per]]                              # (ch, s, nperseg)
         if detrend == "constant":
             seg = seg - seg.mean(axis=2, keepdims=True)
         spec = np.fft.rfft(seg * w, axis=2)

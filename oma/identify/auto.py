@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validation import check_option, check_positive_int, check_range
+from .._validation import check_finite, check_option, check_positive_int, check_range
 from ..core import ModalSet, PoleSet, Record
 from ._blas import single_blas_thread
 from ._common import (DEFAULT_ORDERS, QUIET_ORDERS_ABOVE, check_orders, check_record,
@@ -281,10 +281,14 @@ def _state_space(record, method, orders, freq_range, frequencies, n_block_rows, 
                       "with so few shape components, and the automatic selection may keep "
                       "spurious modes; use 3 or more channels or give frequencies=[...]")
 
+    shared = _shared_correlation(rec, method, max(rows_ref, rows_user), rows_ref,
+                                 ref_channels)
+
     def poles_over(orders_, rows_, quiet_above=None):
         token = QUIET_ORDERS_ABOVE.set(quiet_above)
         try:
-            return identify_poles(rec, method, orders=orders_, progress=progress,
+            return identify_poles(rec if shared is None else shared[0], method,
+                                  orders=orders_, progress=progress,
                                   **{**opts, "n_block_rows": rows_})
         finally:
             QUIET_ORDERS_ABOVE.reset(token)
@@ -305,7 +309,8 @@ def _state_space(record, method, orders, freq_range, frequencies, n_block_rows, 
         ref_poles, freq_range=freq_range, **(stabilization_options or {}))
     modes = select_modes(ref_stab, frequencies=frequencies, **(selection_options or {}))
     if modes.n_modes:
-        modes = _with_uncertainty(rec, modes, rows_ref, ref_channels, ref_used)
+        modes = _with_uncertainty(rec, modes, rows_ref, ref_channels, ref_used,
+                                  None if shared is None else shared[1])
     reference = None
     if ref_poles is not poles:
         modes, reference = _asked_orders_modes(rec, modes, stab, selection_options, rows_user,
@@ -509,12 +514,41 @@ def _concat_modes(a: ModalSet, b: ModalSet) -> ModalSet:
     return both.select(np.argsort(both.frequency_hz, kind="stable"))
 
 
-def _with_uncertainty(rec, modes, n_block_rows, ref_channels, orders_used):
+def _shared_correlation(rec, method, rows_top, rows_jack, ref_channels):
+    """One pass over the samples for SSI-cov and its jackknife: ``(Correlation, (sums,
+    counts))`` from the sums of the jackknife's segments (the record's correlations to
+    rounding, :func:`~oma.signal.correlation.sums_from_segments`), or None when the
+    method is not SSI-cov or the record is too short for a jackknife."""
+    from .uncertainty import jackknife_segments
+
+    if method != "ssi-cov":
+        return None
+    k = jackknife_segments(rec.n_samples, rows_jack)
+    max_lag = 2 * int(rows_top) - 1
+    if k < 4 or rec.n_samples // k <= max_lag:
+        return None
+    from ..signal.correlation import (Correlation, resolve_ref_channels, segment_sums,
+                                      sums_from_segments)
+
+    data = np.asarray(rec.data, dtype=np.float64)
+    check_finite(data, "record.data", fix="remove or interpolate the NaN samples first "
+                 "(e.g. record.select(time=...) to cut them out)")
+    rows = resolve_ref_channels(rec.channels, ref_channels)
+    sums, counts, edges = segment_sums(data, rows, max_lag, k)
+    full = sums_from_segments(data, rows, max_lag, edges, sums)
+    values = full / (rec.n_samples - np.arange(max_lag + 1))[:, None, None]
+    corr = Correlation(values, rec.fs, rec.channels, tuple(rec.channels[i] for i in rows),
+                       rec.n_samples, rec.positions, rec.directions,
+                       {"estimator": "unbiased"})
+    return corr, (sums, counts)
+
+
+def _with_uncertainty(rec, modes, n_block_rows, ref_channels, orders_used, segments=None):
     """Jackknife standard deviations and quality classes (see :mod:`.uncertainty`)."""
     from .uncertainty import jackknife_modes
 
     jk = jackknife_modes(rec, modes, n_block_rows=n_block_rows, ref_channels=ref_channels,
-                         orders=orders_used)
+                         orders=orders_used, segments=segments)
     return _quality_from_jackknife(modes, jk, "SSI-cov replicates at each mode's median order")
 
 

@@ -166,11 +166,17 @@ def clean_record(record: Record, *, min_channels: int = 1) -> tuple[Record, dict
     return rec, {"excluded_channels": excluded, "spikes": spikes, "detrended": detrended}
 
 
+#: most Welch segments :func:`record_band` averages (evenly spread over a long record; a
+#: 10-minute record at 256 Hz has 36)
+BAND_SEGMENTS = 64
+
+
 def record_band(record: Record) -> dict:
     """Band holding the vibration energy of a record, and its lowest spectral peak.
 
     The PSD of every channel (Welch, Hann, segments of the largest power of
-    two up to an eighth of the record and 8192 samples) is normalised by the
+    two up to an eighth of the record and 8192 samples, at most
+    :data:`BAND_SEGMENTS` of them evenly spread over the record) is normalised by the
     channel's power and averaged over channels.  The noise floor is the
     median of that average above 0.75 x Nyquist; ``f_high`` is the
     frequency below which 99.9 % of the power more than 10 x that floor lies;
@@ -189,7 +195,7 @@ def record_band(record: Record) -> dict:
     nper = int(min(8192, 2 ** np.floor(np.log2(max(n // 8, 64)))))
     nper = min(nper, n)
     data = data - data.mean(axis=1, keepdims=True)
-    f, p = welch_psd(data, record.fs, nper, detrend=False)
+    f, p = welch_psd(data, record.fs, nper, detrend=False, max_segments=BAND_SEGMENTS)
     tot = p.sum(axis=1, keepdims=True)
     p = p / np.where(tot > 0, tot, 1.0)
     a = p.mean(axis=0)

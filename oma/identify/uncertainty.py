@@ -29,12 +29,12 @@ import numpy as np
 from ..core import ModalSet, Record
 from ..signal._kernels import block_hankel_from_lags
 from .._validation import check_finite
-from ..signal.correlation import lagged_sums, resolve_ref_channels
+from ..signal.correlation import resolve_ref_channels, segment_sums
 from ._blas import single_blas_thread
 from .ssi import _leading_svd
 from ._common import _THREADED_FROM, _eig_workers
 
-__all__ = ["jackknife_modes", "JACKKNIFE_SEGMENTS"]
+__all__ = ["jackknife_modes", "jackknife_segments", "JACKKNIFE_SEGMENTS"]
 
 JACKKNIFE_SEGMENTS = 8
 
@@ -53,23 +53,6 @@ def jackknife_std(x: np.ndarray) -> np.ndarray:
             out[m] = np.sqrt((v.size - 1) / v.size * np.sum((v - v.mean()) ** 2))
     return out
 
-def _segment_sums(y: np.ndarray, rows: np.ndarray, max_lag: int, k: int):
-    """Lagged-product sums (each segment's mean removed) and pair counts of k segments.
-
-    The sums of :func:`oma.signal.correlation` on each segment, taken straight
-    from the array (no Record per segment: building one costs a third of the
-    segment's correlation on a long record).
-    """
-    n = y.shape[1]
-    edges = np.linspace(0, n, k + 1).astype(int)
-    sums, counts = [], []
-    for a, b in zip(edges[:-1], edges[1:]):
-        m = b - a
-        sums.append(lagged_sums(y[:, a:b], rows, max_lag))
-        counts.append(m - np.arange(max_lag + 1))
-    return np.array(sums), np.array(counts, dtype=float)
-
-
 def _leading_left_vectors(h: np.ndarray, k: int) -> np.ndarray:
     """The ``k`` leading left singular vectors of ``h`` (columns, by decreasing singular
     value): from the symmetric eigenproblem of ``h h^T`` when ``h`` is wider than tall or
@@ -81,9 +64,16 @@ def _leading_left_vectors(h: np.ndarray, k: int) -> np.ndarray:
     return v[:, ::-1][:, :k]
 
 
+def jackknife_segments(n_samples: int, n_block_rows: int,
+                       n_segments: int = JACKKNIFE_SEGMENTS) -> int:
+    """Segments of the jackknife of a record of ``n_samples`` with ``n_block_rows``:
+    at most ``n_segments``, each at least 10 x the lags; below 4 there is no jackknife."""
+    return min(int(n_segments), int(n_samples) // (10 * (2 * int(n_block_rows) - 1)))
+
+
 @single_blas_thread()
 def jackknife_modes(record: Record, modes: ModalSet, *, n_block_rows: int, ref_channels=None,
-                    orders=None, n_segments: int = JACKKNIFE_SEGMENTS):
+                    orders=None, n_segments: int = JACKKNIFE_SEGMENTS, segments=None):
     """Jackknife standard deviations of the modes of a record (see the module docstring).
 
     Parameters
@@ -105,6 +95,11 @@ def jackknife_modes(record: Record, modes: ModalSet, *, n_block_rows: int, ref_c
         correlation times ``1 / (2 pi f zeta)`` of the slowest mode long
         (neighbouring replicates are then nearly independent): with shorter
         ones the jackknife underestimates the variance.
+    segments : (sums, counts), optional
+        The segments' lagged sums and pair counts
+        (:func:`~oma.signal.correlation.segment_sums` of this record with these
+        references), as many segments as :func:`jackknife_segments` gives and at
+        least ``2 n_block_rows - 1`` lags; computed here when not given.
 
     Returns
     -------
@@ -115,8 +110,7 @@ def jackknife_modes(record: Record, modes: ModalSet, *, n_block_rows: int, ref_c
     """
     i = int(n_block_rows)
     max_lag = 2 * i - 1
-    n = record.n_samples
-    k = min(int(n_segments), n // (10 * max_lag))
+    k = jackknife_segments(record.n_samples, i, n_segments)
     if k < 4 or modes.n_modes == 0:
         return None
     rows = resolve_ref_channels(record.channels, ref_channels)
@@ -124,7 +118,15 @@ def jackknife_modes(record: Record, modes: ModalSet, *, n_block_rows: int, ref_c
     if not np.isfinite(np.sum(data)):
         check_finite(data, "record.data", fix="remove or interpolate the NaN samples first")
     # each segment's mean is removed in its sums (no demeaned copy of the record)
-    sums, counts = _segment_sums(data, rows, max_lag, k)
+    if segments is None:
+        sums, counts, _ = segment_sums(data, rows, max_lag, k)
+    else:
+        sums, counts = segments
+        if sums.shape[0] != k or sums.shape[1] <= max_lag or sums.shape[3] != rows.size:
+            raise ValueError(f"segments: sums of shape {sums.shape} do not fit {k} segments, "
+                             f"{max_lag + 1} lags and {rows.size} references; pass "
+                             "segment_sums(data, rows, max_lag, k) of this record")
+        sums, counts = sums[:, :max_lag + 1], counts[:, :max_lag + 1]
     s_tot, c_tot = sums.sum(axis=0), counts.sum(axis=0)
     n_ch = record.n_channels
     rng = modes.meta.get("order_range") or []

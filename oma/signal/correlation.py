@@ -19,7 +19,8 @@ import numpy as np
 from .._validation import check_finite, check_option, check_positive, check_positive_int
 from ..core import Record
 
-__all__ = ["Correlation", "correlation", "correlation_from_chunks", "resolve_ref_channels"]
+__all__ = ["Correlation", "correlation", "correlation_from_chunks", "resolve_ref_channels",
+           "segment_sums", "sums_from_segments"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -185,6 +186,69 @@ def lagged_sums(data: np.ndarray, rows: np.ndarray, max_lag: int,
         y = data - mean
         return _lagged_sums_direct(y, y[rows], max_lag)
     return _lagged_sums_fft(data - mean, rows, max_lag)
+
+
+def segment_sums(data: np.ndarray, rows: np.ndarray, max_lag: int, k: int):
+    """Lagged-product sums of ``k`` consecutive segments, each with its own mean removed.
+
+    The sums of :func:`lagged_sums` on each of the segments cut at
+    ``edges = linspace(0, n, k + 1)`` (rounded down), and the pair counts of each
+    lag: what a delete-one-segment jackknife needs, and (with
+    :func:`sums_from_segments`) the sums of the whole record, so that one pass
+    over the samples gives both.
+
+    Returns
+    -------
+    sums : ndarray, shape (k, max_lag + 1, n_channels, rows.size)
+    counts : ndarray, shape (k, max_lag + 1)
+        Pairs of each lag inside each segment.
+    edges : ndarray of int, shape (k + 1,)
+    """
+    n = data.shape[1]
+    edges = np.linspace(0, n, k + 1).astype(int)
+    sums, counts = [], []
+    for a, b in zip(edges[:-1], edges[1:]):
+        sums.append(lagged_sums(data[:, a:b], rows, max_lag))
+        counts.append((b - a) - np.arange(max_lag + 1))
+    return np.array(sums), np.array(counts, dtype=float), edges
+
+
+def sums_from_segments(data: np.ndarray, rows: np.ndarray, max_lag: int, edges: np.ndarray,
+                       sums: np.ndarray) -> np.ndarray:
+    """The lagged sums of the whole record (its mean removed) from those of its segments.
+
+    ``lagged_sums(data, rows, max_lag)`` to rounding, from the output of
+    :func:`segment_sums`: each segment's sums are moved from its own mean to the
+    record's (with the sums of its first and last ``max_lag`` samples), and the
+    pairs that straddle a segment boundary are added (``max_lag (max_lag + 1) / 2``
+    products per boundary).  Every segment must hold more than ``max_lag`` samples.
+    """
+    n_ch = data.shape[0]
+    mean = data.mean(axis=1)
+    mr = mean[rows]
+    lags = np.arange(max_lag + 1)
+    out = np.zeros(sums.shape[1:])
+    for j, (a, b) in enumerate(zip(edges[:-1], edges[1:])):
+        seg = data[:, a:b]
+        m_j = seg.mean(axis=1)
+        d, dr = m_j - mean, m_j[rows] - mr
+        # sums over the pairs' later samples and earlier samples, about the segment's mean:
+        # minus those of the first (later: t + k >= a + k) and last k samples
+        head = np.zeros((max_lag + 1, n_ch))
+        head[1:] = np.cumsum(seg[:, :max_lag].T - m_j, axis=0)
+        tail = np.zeros((max_lag + 1, rows.size))
+        tail[1:] = np.cumsum((seg[rows, b - a - max_lag:][:, ::-1]).T - m_j[rows], axis=0)
+        c = (b - a) - lags
+        out += (sums[j] - head[:, :, None] * dr[None, None, :]
+                - d[None, :, None] * tail[:, None, :]
+                + c[:, None, None] * np.outer(d, dr)[None])
+    y = data - mean[:, None]
+    for e in edges[1:-1]:
+        e = int(e)
+        late, early = y[:, e:e + max_lag], y[rows, e - max_lag:e]
+        for k in range(1, max_lag + 1):    # t in [e - k, e), t + k in [e, e + k)
+            out[k] += late[:, :k] @ early[:, max_lag - k:].T
+    return out
 
 
 def _lagged_sums_direct(y: np.ndarray, yr: np.ndarray, max_lag: int) -> np.ndarray:

@@ -46,3 +46,15 @@ def test_peaks_by_prominence_are_scipys():
     assert peaks_by_prominence(x, 0.0).tolist() == [2, 5, 7]
     assert peaks_by_prominence(x, 2.0).tolist() == [5, 7]   # 4 stands 2 above 2
     assert peaks_by_prominence(x, 3.0).tolist() == [5]
+
+
+def test_welch_psd_max_segments_averages_evenly_spread_segments():
+    rng = np.random.default_rng(11)
+    x = rng.standard_normal((2, 5 * 1024))                 # 9 half-overlapping segments of 1024
+    f, p_all = welch_psd(x, 100.0, 1024)
+    assert np.array_equal(welch_psd(x, 100.0, 1024, max_segments=9)[1], p_all)
+    f3, p3 = welch_psd(x, 100.0, 1024, max_segments=3)     # segments 0, 4 and 8
+    ref = np.mean([signal.welch(x[:, a:a + 1024], fs=100.0, nperseg=1024, axis=1,
+                                detrend=False)[1] for a in (0, 4 * 512, 8 * 512)], axis=0)
+    assert np.array_equal(f3, f)
+    assert np.allclose(p3, ref, rtol=1e-12, atol=0)

@@ -87,3 +87,28 @@ def test_chunked_blocked_path_equals_one_pass(sizes):
     c = correlation_from_chunks(chunks, fs=1.0, max_lag=40, ref_channels=[0, 2])
     one = correlation(Record(y, fs=1.0), max_lag=40, ref_channels=[0, 2], method="direct")
     assert np.allclose(c.values, one.values, rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("n, n_ch, rows, max_lag, k", [(5000, 4, [0, 2], 20, 8),
+                                                       (38400, 6, [0, 1, 2, 3, 4, 5], 41, 8),
+                                                       (1000, 3, [1], 7, 5),
+                                                       (20001, 12, [0, 3, 5], 47, 4)])
+def test_record_sums_from_the_segments_sums(n, n_ch, rows, max_lag, k):
+    """One pass for SSI-cov and its jackknife: the segments' sums (each about its own
+    mean) give the record's (about its mean), boundary pairs included, to rounding."""
+    from oma.signal.correlation import lagged_sums, segment_sums, sums_from_segments
+
+    rng = np.random.default_rng(n + k)
+    y = (rng.standard_normal((n_ch, n)).cumsum(axis=1) * 0.01       # drift: segment means differ
+         + rng.standard_normal((n_ch, 1)) * 5 + rng.standard_normal((n_ch, n)))
+    rows = np.array(rows)
+    sums, counts, edges = segment_sums(y, rows, max_lag, k)
+    assert sums.shape == (k, max_lag + 1, n_ch, rows.size)
+    assert np.array_equal(counts.sum(axis=0) + (k - 1) * np.arange(max_lag + 1),
+                          n - np.arange(max_lag + 1))
+    for j in range(k):
+        seg = y[:, edges[j]:edges[j + 1]]
+        assert np.allclose(sums[j], lagged_sums(seg, rows, max_lag), rtol=0, atol=1e-9)
+    full = lagged_sums(y, rows, max_lag)
+    got = sums_from_segments(y, rows, max_lag, edges, sums)
+    assert np.abs(got - full).max() <= 1e-12 * np.abs(full).max()
