@@ -45,6 +45,17 @@ from .stabilization import STABLE, stabilization
 __all__ = ["select_modes", "cluster_poles", "complete_linkage_labels"]
 
 
+def _median(x) -> float:
+    """``np.median`` of a small 1-d array (the same value), without its overhead (the
+    selection takes hundreds of medians of a few dozen poles)."""
+    x = np.sort(np.asarray(x, dtype=float).ravel())
+    n = x.size
+    if n == 0:
+        return float("nan")
+    m = n // 2
+    return float(x[m]) if n % 2 else float((x[m - 1] + x[m]) / 2)
+
+
 def _mac_pairs(shapes: np.ndarray) -> np.ndarray:
     n = np.sum(np.abs(shapes) ** 2, axis=0)
     num = np.abs(shapes.conj().T @ shapes) ** 2
@@ -233,7 +244,7 @@ def select_modes(poles: PoleSet, *, frequencies=None, freq_tol: float = 0.01,
     for lab in np.unique(labels[labels >= 0]):
         idx = np.flatnonzero(labels == lab)
         # one pole per order: the nearest to the median frequency
-        clusters.append(_one_per_order(idx, poles, np.median(f_all[idx]), f_all))
+        clusters.append(_one_per_order(idx, poles, _median(f_all[idx]), f_all))
     clusters = _merge(clusters, poles, freq_tol, min_mac)
     all_orders = np.unique(poles.orders)
     if frequencies is None:
@@ -322,7 +333,7 @@ def _frequency_stable(poles, chosen, all_orders, freq_tol, min_mac, min_poles):
     meds = []
     for c, _ in chosen:
         used[c] = True
-        meds.append(float(np.median(f[c])))
+        meds.append(_median(f[c]))
     chosen = list(chosen)
     # only poles away from the chosen modes are clustered (fewer pairs)
     cls = np.asarray(poles.indicators["stability"])
@@ -342,10 +353,12 @@ def _frequency_stable(poles, chosen, all_orders, freq_tol, min_mac, min_poles):
         idx = np.flatnonzero(labels == lab)
         if used[idx].any():
             continue
-        c = _one_per_order(idx, poles, np.median(f[idx]), f)
+        if idx.size < min_poles:     # one pole per order leaves too few
+            continue
+        c = _one_per_order(idx, poles, _median(f[idx]), f)
         if c.size < min_poles:
             continue
-        med = float(np.median(f[c]))
+        med = _median(f[c])
         if any(abs(med - m) / max(med, m) <= freq_tol for m in meds):
             continue
         # a spurious double of a chosen mode nearby (the same shape a few % away)
@@ -389,7 +402,7 @@ def _merge(clusters, poles, freq_tol, min_mac):
     f = poles.frequency_hz
     ids = list(range(len(clusters)))
     by_id = dict(enumerate(clusters))
-    med = {k: float(np.median(f[c])) for k, c in by_id.items()}
+    med = {k: _median(f[c]) for k, c in by_id.items()}
     verdict: dict[tuple[int, int], bool] = {}     # pairs of unchanged clusters keep theirs
 
     def joins(a, b):
@@ -414,8 +427,8 @@ def _merge(clusters, poles, freq_tol, min_mac):
             if joins(a, b):
                 both = np.concatenate([by_id[a], by_id[b]])
                 new = max(by_id) + 1
-                by_id[new] = _one_per_order(both, poles, np.median(f[both]), f)
-                med[new] = float(np.median(f[by_id[new]]))
+                by_id[new] = _one_per_order(both, poles, _median(f[both]), f)
+                med[new] = _median(f[by_id[new]])
                 ids = [k for k in ids if k not in (a, b)] + [new]
                 changed = True
                 break
