@@ -405,6 +405,20 @@ def _timed_child(cmd, env):
     return wall, cpu
 
 
+def _machine_probe() -> float:
+    """Seconds for the 60 eigen-decompositions of a default identification (orders 2..120
+    of a fixed 120 x 120 matrix, one BLAS thread), best of 3: how fast the machine runs
+    right now (a shared virtual machine can change pace by 20 % from one hour to the next)."""
+    a = np.random.default_rng(0).standard_normal((120, 120))
+    best = np.inf
+    for _ in range(3):
+        t = time.perf_counter()
+        for n in range(2, 121, 2):
+            np.linalg.eig(a[:n, :n])
+        best = min(best, time.perf_counter() - t)
+    return best
+
+
 def startup(repeats=3):
     """Fresh processes: ``import oma`` and ``oma identify`` on the sample ambient record.
 
@@ -426,6 +440,7 @@ def startup(repeats=3):
                  ("oma identify sample_records/ambient.csv.gz",
                   [sys.executable, "-m", "oma.cli", "identify", str(SAMPLE), "-q", "-o", out])]
         load0 = os.getloadavg()[0]
+        probe0 = _machine_probe()
         rows = []
         for label, cmd in cases:
             runs = [_timed_child(cmd, env) for _ in range(1 + repeats)]
@@ -433,8 +448,11 @@ def startup(repeats=3):
             med_c = statistics.median(c for _, c in runs[1:])
             rows.append((label, runs[0][0], runs[0][1], med_w, med_c))
         load1 = os.getloadavg()[0]
+        probe1 = _machine_probe()
     print(f"\nStart-up in fresh processes (first run, then the median of {repeats}); load "
-          f"average {load0:.1f} before, {load1:.1f} after\n")
+          f"average {load0:.1f} before, {load1:.1f} after; the machine's pace: the 60 "
+          f"eigen-decompositions of orders 2..120 (one thread, best of 3) take "
+          f"{probe0:.3f} s before, {probe1:.3f} s after\n")
     head = ("command", "first wall [s]", "first CPU [s]", f"median wall [s]",
             f"median CPU [s]")
     print("| " + " | ".join(head) + " |")

@@ -55,10 +55,13 @@ def jackknife_std(x: np.ndarray) -> np.ndarray:
 
 def _leading_left_vectors(h: np.ndarray, k: int) -> np.ndarray:
     """The ``k`` leading left singular vectors of ``h`` (columns, by decreasing singular
-    value): from the symmetric eigenproblem of ``h h^T`` when ``h`` is wider than tall or
-    square (half the time of the SVD of a square Hankel matrix of a replicate), else by
-    :func:`~oma.identify.ssi._leading_svd`.  The signs are arbitrary, as an SVD's."""
-    if h.shape[0] > h.shape[1] or k >= h.shape[0]:
+    value).  Where :func:`~oma.identify.ssi._leading_svd` would take the full SVD (up
+    to 400 rows, or ``k`` above a quarter of them), the full eigenproblem of ``h h^T``
+    when ``h`` is square or wider than tall (half the time of the SVD); else
+    :func:`~oma.identify.ssi._leading_svd` (its truncated decomposition for large
+    matrices).  The signs are arbitrary, as an SVD's."""
+    m = min(h.shape)
+    if h.shape[0] > h.shape[1] or k >= h.shape[0] or (m > 400 and k + 10 < m // 4):
         return _leading_svd(h, k + 10)[0][:, :k]
     w, v = np.linalg.eigh(h @ h.T)
     return v[:, ::-1][:, :k]
