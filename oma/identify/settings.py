@@ -230,8 +230,9 @@ def lowest_frequency_of_interest(record: Record, freq_range=None) -> float | Non
     return None if peak is None else 0.8 * float(peak)
 
 
-#: above this many channels identify picks reference channels itself
-AUTO_REFS_ABOVE = 24
+#: above this many channels identify picks reference channels itself (at 24 channels all
+#: of them as references made each of the jackknife's 8 replicates a 576 x 576 decomposition)
+AUTO_REFS_ABOVE = 16
 #: how many it picks
 AUTO_REFS = 8
 
