@@ -4,7 +4,7 @@
     python benchmarks/bench_identify.py --no-stream  # only the side-by-side table
     python benchmarks/bench_identify.py --hours 2    # a shorter stream
     python benchmarks/bench_identify.py --oma-scaling 5   # oma only: SSI-data, 6..96 channels
-    python benchmarks/bench_identify.py --startup    # fresh processes: import oma, oma identify
+    python benchmarks/bench_identify.py --startup [--python VENV/bin/python]   # fresh processes: import oma, oma identify
     python benchmarks/bench_identify.py --grid --python VENV/bin/python   # the fair grid
     python benchmarks/bench_identify.py --table RUN.jsonl [RUN2.jsonl ...]  # its table again
 
@@ -14,7 +14,8 @@ modalyzer's ``Stable_Poles``; see ``benchmarks/_peers.py``), model orders 2,
 4, ..., 40 or 120 for every tool, channels 6 / 12 / 24 / 48 / 96 x 10 / 60
 minutes, each tool in a fresh process per point (first call with its import,
 then a warm call), peak memory, accuracy, a per-call timeout and a memory
-limit; the table goes to ``benchmarks/results/identify_grid.md``.
+limit; the table goes to ``benchmarks/results/identify_grid.md`` (the tables quoted in the
+README: ``identify_grid_10min.md`` and ``identify_grid_60min.md`` there).
 
 Peers are benchmark-only extras (never imported by oma or its tests); install
 them next to oma, e.g. in a venv with ``--system-site-packages``::
@@ -390,19 +391,29 @@ def stream(hours, tmpdir):
 SAMPLE = ROOT / "sample_records" / "ambient.csv.gz"
 
 
-def _timed_child(cmd, env):
+def _timed_child(cmd, env, cwd=None):
     """Wall and CPU time (user + sys) of one fresh process, s; raises on a failure."""
     import subprocess
 
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
-    out = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=300)
+    out = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=300, cwd=cwd)
     wall = time.perf_counter() - t
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if out.returncode != 0:
         raise RuntimeError(f"{' '.join(cmd)} failed: {out.stderr.strip()[-300:]}")
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     return wall, cpu
+
+
+def subprocess_check(cmd, env, cwd) -> str:
+    """The standard output of ``cmd`` (stripped); raises with its error on a failure."""
+    import subprocess
+
+    out = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=cwd, timeout=120)
+    if out.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed: {out.stderr.strip()[-300:]}")
+    return out.stdout.strip()
 
 
 def _machine_probe() -> float:
@@ -419,36 +430,42 @@ def _machine_probe() -> float:
     return best
 
 
-def startup(repeats=3):
+def startup(repeats=3, python=None):
     """Fresh processes: ``import oma`` and ``oma identify`` on the sample ambient record.
 
-    Each command runs ``1 + repeats`` times in a new Python process; the table
-    gives the first run and the median of the others (wall and CPU = user +
-    sys), with the load average before and after (on a shared machine the wall
-    time follows the load, the CPU time much less).
+    Each command runs ``1 + repeats`` times in a new Python process (``python``, default
+    this interpreter; e.g. a virtual environment where ``pip install .`` put oma, as a
+    user has it), started in an empty folder so that the oma imported is the installed
+    one; the table gives the first run and the median of the others (wall and CPU =
+    user + sys), with the load average and the machine's pace before and after (on a
+    shared machine the wall time follows both).
     """
     import statistics
 
+    python = python or sys.executable
     env = dict(os.environ)
     env.pop("NUMBA_DISABLE_JIT", None)
+    env.pop("PYTHONPATH", None)
     # as on an ordinary install: the first run writes the bytecode caches, the others use
     # them (a machine with PYTHONDONTWRITEBYTECODE set compiles every module every time)
     env.pop("PYTHONDONTWRITEBYTECODE", None)
     with tempfile.TemporaryDirectory() as d:
         out = str(Path(d) / "modes.json")
-        cases = [("import oma", [sys.executable, "-c", "import oma"]),
+        where = subprocess_check([python, "-c", "import oma; print(oma.__file__)"], env, d)
+        cases = [("import oma", [python, "-c", "import oma"]),
                  ("oma identify sample_records/ambient.csv.gz",
-                  [sys.executable, "-m", "oma.cli", "identify", str(SAMPLE), "-q", "-o", out])]
+                  [python, "-m", "oma.cli", "identify", str(SAMPLE), "-q", "-o", out])]
         load0 = os.getloadavg()[0]
         probe0 = _machine_probe()
         rows = []
         for label, cmd in cases:
-            runs = [_timed_child(cmd, env) for _ in range(1 + repeats)]
+            runs = [_timed_child(cmd, env, d) for _ in range(1 + repeats)]
             med_w = statistics.median(w for w, _ in runs[1:])
             med_c = statistics.median(c for _, c in runs[1:])
             rows.append((label, runs[0][0], runs[0][1], med_w, med_c))
         load1 = os.getloadavg()[0]
         probe1 = _machine_probe()
+    print(f"\n{python}: oma from {where}")
     print(f"\nStart-up in fresh processes (first run, then the median of {repeats}); load "
           f"average {load0:.1f} before, {load1:.1f} after; the machine's pace: the 60 "
           f"eigen-decompositions of orders 2..120 (one thread, best of 3) take "
@@ -777,7 +794,8 @@ def main(argv=None):
                    help="only the fair grid: every tool with its own automatic selection, "
                         "channels 6..96 x orders 40/120 x 10/60 min, fresh processes")
     p.add_argument("--python", default=sys.executable,
-                   help="--grid: the interpreter that has the peers installed")
+                   help="--grid: the interpreter that has the peers installed; --startup: the "
+                        "interpreter to time (default this one)")
     p.add_argument("--timeout", type=float, default=300.0, help="--grid: per-call timeout, s")
     p.add_argument("--mem-limit-gb", type=float, default=8.0,
                    help="--grid: stop a tool whose resident memory passes this, GB")
@@ -821,7 +839,7 @@ def main(argv=None):
         return
     if args.startup:
         print("machine:", machine())
-        startup(args.repeats)
+        startup(args.repeats, args.python)
         return
     if args.oma_scaling:
         print("machine:", machine())
