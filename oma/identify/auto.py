@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validation import check_finite, check_option, check_positive_int, check_range
+from .._validation import check_option, check_positive_int, check_range
 from ..core import ModalSet, PoleSet, Record
 from ._blas import single_blas_thread
 from ._common import (DEFAULT_ORDERS, QUIET_ORDERS_ABOVE, check_orders, check_record,
@@ -528,19 +528,10 @@ def _shared_correlation(rec, method, rows_top, rows_jack, ref_channels):
     max_lag = 2 * int(rows_top) - 1
     if k < 4 or rec.n_samples // k <= max_lag:
         return None
-    from ..signal.correlation import (Correlation, resolve_ref_channels, segment_sums,
-                                      sums_from_segments)
+    from ..signal.correlation import correlation_with_segments
 
-    data = np.asarray(rec.data, dtype=np.float64)
-    check_finite(data, "record.data", fix="remove or interpolate the NaN samples first "
-                 "(e.g. record.select(time=...) to cut them out)")
-    rows = resolve_ref_channels(rec.channels, ref_channels)
-    sums, counts, edges = segment_sums(data, rows, max_lag, k)
-    full = sums_from_segments(data, rows, max_lag, edges, sums)
-    values = full / (rec.n_samples - np.arange(max_lag + 1))[:, None, None]
-    corr = Correlation(values, rec.fs, rec.channels, tuple(rec.channels[i] for i in rows),
-                       rec.n_samples, rec.positions, rec.directions,
-                       {"estimator": "unbiased"})
+    corr, sums, counts = correlation_with_segments(rec, max_lag=max_lag, k=k,
+                                                   ref_channels=ref_channels)
     return corr, (sums, counts)
 
 

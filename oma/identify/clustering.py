@@ -382,11 +382,10 @@ def _frequency_stable(poles, chosen, all_orders, freq_tol, min_mac, min_poles):
     return out
 
 
-def _one_per_order(idx, poles, med, f=None):
+def _one_per_order(idx, poles, med, f):
     """Of the poles ``idx``, the one nearest to ``med`` (Hz) at each order (the first on a
-    tie), in increasing order; ``f``: the poles' frequencies when already at hand."""
+    tie), in increasing order; ``f``: ``poles.frequency_hz``."""
     idx = np.asarray(idx)
-    f = poles.frequency_hz if f is None else f
     o = poles.orders[idx]
     s = np.lexsort((np.abs(f[idx] - med), o))      # by order, then distance (stable)
     first = np.ones(s.size, dtype=bool)

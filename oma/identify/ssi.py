@@ -54,6 +54,13 @@ def _shift_realiser(u: np.ndarray, n_channels: int, n_max: int):
     return realise, n_ok
 
 
+def _truncates(shape, k: int) -> bool:
+    """Whether ``_leading_svd(h, k)`` of an ``h`` of this shape takes the truncated route:
+    more than 400 rows and columns, ``k`` below a quarter of them."""
+    m = min(shape)
+    return m > 400 and k < m // 4
+
+
 def _leading_svd(h: np.ndarray, k: int, method: str = "auto"):
     """Left singular vectors and singular values of ``h``: all, or the leading ``k``.
 
@@ -66,7 +73,7 @@ def _leading_svd(h: np.ndarray, k: int, method: str = "auto"):
     """
     m = min(h.shape)
     if method == "auto":
-        method = "truncated" if (m > 400 and k < m // 4) else "full"
+        method = "truncated" if _truncates(h.shape, k) else "full"
     if method == "full" or k >= m:
         u, s, _ = np.linalg.svd(h, full_matrices=False)
         return u, s, 0.0

@@ -31,7 +31,7 @@ from ..signal._kernels import block_hankel_from_lags
 from .._validation import check_finite
 from ..signal.correlation import resolve_ref_channels, segment_sums
 from ._blas import single_blas_thread
-from .ssi import _leading_svd
+from .ssi import _leading_svd, _truncates
 from ._common import _THREADED_FROM, _eig_workers
 
 __all__ = ["jackknife_modes", "jackknife_segments", "JACKKNIFE_SEGMENTS"]
@@ -60,8 +60,7 @@ def _leading_left_vectors(h: np.ndarray, k: int) -> np.ndarray:
     when ``h`` is square or wider than tall (half the time of the SVD); else
     :func:`~oma.identify.ssi._leading_svd` (its truncated decomposition for large
     matrices).  The signs are arbitrary, as an SVD's."""
-    m = min(h.shape)
-    if h.shape[0] > h.shape[1] or k >= h.shape[0] or (m > 400 and k + 10 < m // 4):
+    if h.shape[0] > h.shape[1] or k >= h.shape[0] or _truncates(h.shape, k + 10):
         return _leading_svd(h, k + 10)[0][:, :k]
     w, v = np.linalg.eigh(h @ h.T)
     return v[:, ::-1][:, :k]

@@ -20,7 +20,7 @@ from .._validation import check_finite, check_option, check_positive, check_posi
 from ..core import Record
 
 __all__ = ["Correlation", "correlation", "correlation_from_chunks", "resolve_ref_channels",
-           "segment_sums", "sums_from_segments"]
+           "correlation_with_segments", "segment_sums", "sums_from_segments"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -147,6 +147,36 @@ def correlation(record: Record, *, max_lag: int, ref_channels=None,
     check_option(estimator, ("unbiased", "biased"), "estimator")
     check_option(method, ("auto", "direct", "blocked", "fft"), "method")
     max_lag = check_positive_int(max_lag, "max_lag")
+    data, rows = _checked_data(record, max_lag, ref_channels)
+    return _from_sums(record, rows, lagged_sums(data, rows, max_lag, method), estimator)
+
+
+def correlation_with_segments(record: Record, *, max_lag: int, k: int, ref_channels=None):
+    """:func:`correlation` (unbiased) and the lagged sums of the record's ``k`` segments,
+    from one pass over the samples.
+
+    The segments' sums (:func:`segment_sums`, each about its own mean) are what a
+    delete-one-segment jackknife needs; the record's sums come from them
+    (:func:`sums_from_segments`, the same to rounding).  Every segment must hold
+    more than ``max_lag`` samples.
+
+    Returns
+    -------
+    (Correlation, sums, counts)
+        ``sums`` and ``counts`` as :func:`segment_sums` gives them.
+    """
+    max_lag = check_positive_int(max_lag, "max_lag")
+    data, rows = _checked_data(record, max_lag, ref_channels)
+    if data.shape[1] // int(k) <= max_lag:
+        raise ValueError(f"k={k} segments of {data.shape[1]} samples hold fewer than "
+                         f"max_lag + 1 = {max_lag + 1} samples each; use fewer segments")
+    sums, counts, edges = segment_sums(data, rows, max_lag, int(k))
+    full = sums_from_segments(data, rows, max_lag, edges, sums)
+    return _from_sums(record, rows, full, "unbiased"), sums, counts
+
+
+def _checked_data(record: Record, max_lag: int, ref_channels):
+    """(float64 samples, reference rows) of a record long enough and finite for the lags."""
     data = np.asarray(record.data, dtype=np.float64)
     n = data.shape[1]
     if max_lag >= n:
@@ -154,11 +184,15 @@ def correlation(record: Record, *, max_lag: int, ref_channels=None,
                          f"{n}; use a longer record or fewer lags (smaller n_block_rows)")
     check_finite(data, "record.data", fix="remove or interpolate the NaN samples first "
                  "(e.g. record.select(time=...) to cut them out)")
-    rows = resolve_ref_channels(record.channels, ref_channels)
-    sums = lagged_sums(data, rows, max_lag, method)
+    return data, resolve_ref_channels(record.channels, ref_channels)
+
+
+def _from_sums(record: Record, rows: np.ndarray, sums: np.ndarray, estimator: str):
+    """The Correlation of ``record`` from its lagged sums (divided by the pair counts)."""
+    n = record.n_samples
+    max_lag = sums.shape[0] - 1
     counts = n - np.arange(max_lag + 1) if estimator == "unbiased" else np.full(max_lag + 1, n)
-    values = sums / counts[:, None, None]
-    return Correlation(values, record.fs, record.channels,
+    return Correlation(sums / counts[:, None, None], record.fs, record.channels,
                        tuple(record.channels[i] for i in rows), n, record.positions,
                        record.directions, {"estimator": estimator})
 

@@ -112,3 +112,16 @@ def test_record_sums_from_the_segments_sums(n, n_ch, rows, max_lag, k):
     full = lagged_sums(y, rows, max_lag)
     got = sums_from_segments(y, rows, max_lag, edges, sums)
     assert np.abs(got - full).max() <= 1e-12 * np.abs(full).max()
+
+
+def test_correlation_with_segments_is_the_correlation(rec):
+    from oma.signal.correlation import correlation_with_segments, segment_sums
+
+    corr, sums, counts = correlation_with_segments(rec, max_lag=30, k=8, ref_channels=["a"])
+    ref = correlation(rec, max_lag=30, ref_channels=["a"])
+    assert corr.ref_channels == ref.ref_channels and corr.n_samples == ref.n_samples
+    assert np.abs(corr.values - ref.values).max() <= 1e-12 * np.abs(ref.values).max()
+    s2, c2, _ = segment_sums(np.asarray(rec.data), np.array([0]), 30, 8)
+    assert np.array_equal(sums, s2) and np.array_equal(counts, c2)
+    with pytest.raises(ValueError, match="fewer segments"):
+        correlation_with_segments(rec, max_lag=30, k=200)
