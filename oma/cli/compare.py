@@ -9,8 +9,6 @@ Adding effects one by one and watching the error is the loop a user drives by ha
 
 from __future__ import annotations
 
-import numpy as np
-
 from ._common import (Progress, add_json, add_plot, add_quiet_verbose, add_report,
                       check_outputs, report_folder, save_figure, scenario_inputs,
                       write_json_output)
@@ -65,6 +63,8 @@ def _fill(effect, params: dict) -> dict:
 
 
 def run(args) -> int:
+    import numpy as np
+
     from .. import campaign
     from ..scenario import load_scenario
     from ..sim.effects import get_effect

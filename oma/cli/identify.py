@@ -254,6 +254,10 @@ def _identify(record, args, orders, freq_range, freqs, refs, progress):
 
 
 def run(args) -> int:
+    if not args.stream and str(args.file).lower().endswith(".gz"):
+        from .._gunzip import inflate_ahead
+
+        inflate_ahead(args.file)   # beside the imports below (numpy, the readers)
     _check_inputs_option(args)
     # outputs before any work: never an input, never the same file twice
     check_outputs(args, inputs=[args.file, *read_inputs(args)])

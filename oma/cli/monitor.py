@@ -28,8 +28,7 @@ def _orders(text: str):
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
-    from ..identify import METHODS
-    from ..monitor.execute import default_workers
+    from .identify import METHODS     # the parser loads no numpy (see oma.cli)
 
     p = subparsers.add_parser(
         "monitor", help="monitor a bridge over many records: mode tracks, temperature, alarms",
@@ -63,8 +62,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         "workers must see the record files), or 'inprocess' for worker "
                         "threads in this process (default: a local cluster of --workers "
                         "processes)")
-    p.add_argument("--workers", type=int, metavar="N", default=default_workers(),
-                   help="local worker processes (one per core)")
+    p.add_argument("--workers", type=int, metavar="N", default=None,
+                   help="local worker processes (None: one per core)")
     p.add_argument("--method", default="ssi-cov", choices=list(METHODS),
                    help="identification method")
     p.add_argument("--orders", type=_orders, metavar="LOW:HIGH[:STEP]", default=None,

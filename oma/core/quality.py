@@ -6,6 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._stats import median, unique
+
 __all__ = ["QualityFlag", "QualityReport", "assess_quality"]
 
 
@@ -90,8 +92,8 @@ ROBUST_SCALE_SAMPLES = 1 << 15
 
 
 def _robust_std(x: np.ndarray) -> float:
-    med = np.median(x)
-    return 1.4826 * float(np.median(np.abs(x - med)))
+    med = median(x)
+    return 1.4826 * float(median(np.abs(x - med)))
 
 
 def find_spikes(x: np.ndarray, *, threshold: float = SPIKE_THRESHOLD) -> np.ndarray:
@@ -138,11 +140,11 @@ def find_spikes(x: np.ndarray, *, threshold: float = SPIKE_THRESHOLD) -> np.ndar
     jump = np.flatnonzero(np.abs(np.diff(x)) > big)
     if jump.size == 0:
         return none
-    near = np.unique(np.clip((jump[:, None] + np.arange(-1, 3)[None, :]).ravel(), 0, n - 1))
+    near = unique(np.clip((jump[:, None] + np.arange(-1, 3)[None, :]).ravel(), 0, n - 1))
     from numpy.lib.stride_tricks import sliding_window_view as _swv
 
     xp5 = np.concatenate((np.full(2, x[0]), x[:near[-1] + 3], np.full(2, x[-1])))
-    med5 = np.median(_swv(xp5, 5)[near], axis=1)
+    med5 = median(_swv(xp5, 5)[near], axis=1)
     rn = x[near] - med5
     sel = np.abs(rn) > big
     cand, rc = near[sel], rn[sel]
@@ -157,8 +159,8 @@ def find_spikes(x: np.ndarray, *, threshold: float = SPIKE_THRESHOLD) -> np.ndar
         w = windows[idx]
         local = np.zeros(idx.size)
         for part in (w[:, :h], w[:, h + 1:]):  # before and after: the louder side counts
-            med = np.median(part, axis=1)
-            local = np.maximum(local, 1.4826 * np.median(np.abs(part - med[:, None]), axis=1))
+            med = median(part, axis=1)
+            local = np.maximum(local, 1.4826 * median(np.abs(part - med[:, None]), axis=1))
         keep.append(idx[np.abs(rc[a:a + 4096]) > threshold * np.maximum(local, scale)])
     keep = np.concatenate(keep)
     if keep.size == 0:
@@ -203,9 +205,9 @@ def _clipped(x: np.ndarray, level: float, clip_run: int) -> tuple[int, int] | No
     # level next to it.  A quantised peak dwells at its top level a few times longer
     # than at the level below (the signal is slowest there); a clip, hundreds of times.
     if count >= 10 and int(lengths.max()) >= clip_run:
-        other = x[x < level] if level >= np.median(x) else x[x > level]
+        other = x[x < level] if level >= median(x) else x[x > level]
         if other.size:
-            nxt = other.max() if level >= np.median(x) else other.min()
+            nxt = other.max() if level >= median(x) else other.min()
             if count >= 10 * max(int(np.count_nonzero(x == nxt)), 1):
                 return count, int(lengths.max())
     return None

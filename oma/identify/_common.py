@@ -10,6 +10,7 @@ from typing import Callable
 
 import numpy as np
 
+from .._stats import unique
 from ..core import PoleSet, Record
 from ..modal.criteria import mpc as _mpc
 
@@ -31,7 +32,7 @@ def check_orders(orders) -> np.ndarray:
         raise ValueError("orders is empty; give e.g. orders=range(2, 121, 2)")
     if np.any(arr < 1):
         raise ValueError(f"orders must be >= 1, got {arr[arr < 1][:5].tolist()}")
-    return np.unique(arr)
+    return unique(arr)
 
 
 def check_record(record, name="record", *, min_channels=1) -> None:
@@ -318,7 +319,7 @@ def welch_psd(data: np.ndarray, fs: float, nperseg: int, *, detrend=False,
     step = nperseg - nperseg // 2
     starts = np.arange((n - nperseg) // step + 1) * step
     if max_segments is not None and starts.size > max_segments:
-        starts = starts[np.unique(np.linspace(0, starts.size - 1, int(max_segments))
+        starts = starts[unique(np.linspace(0, starts.size - 1, int(max_segments))
                                   .round().astype(int))]
     n_seg = starts.size
     w = 0.5 - 0.5 * np.cos(2 * np.pi * np.arange(nperseg) / nperseg)   # periodic Hann

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._stats import unique
 from .._validation import check_option, check_positive_int, check_range
 from ..core import ModalSet, PoleSet, Record
 from ._blas import single_blas_thread
@@ -298,7 +299,8 @@ def _state_space(record, method, orders, freq_range, frequencies, n_block_rows, 
         poles = poles_over(orders_arr, rows_ref)
         ref_poles = poles
     elif rows_user == rows_ref:      # one decomposition: both sets of orders from it
-        both = poles_over(np.union1d(orders_arr, ref_arr), rows_ref, quiet_above=user_top)
+        both = poles_over(unique(np.concatenate((orders_arr, ref_arr))), rows_ref,
+                          quiet_above=user_top)
         poles, ref_poles = _poles_at(both, orders_arr), _poles_at(both, ref_arr)
     else:
         poles = poles_over(orders_arr, rows_user)

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._stats import median, nanmedian, unique
 from .._validation import check_fraction, check_positive
 from ..core import ModalSet, PoleSet
 from ..modal.criteria import mpc as _mpc
@@ -232,7 +233,7 @@ def select_modes(poles: PoleSet, *, frequencies=None, freq_tol: float = 0.01,
     search_tol = check_positive(search_tol, "search_tol")
     if "stability" not in poles.indicators or stabilization_options:
         poles = stabilization(poles, **stabilization_options)
-    n_orders = np.unique(poles.orders).size
+    n_orders = unique(poles.orders).size
     if min_poles is None:
         min_poles = max(3, n_orders // 4)
     if min_poles_uncertain is None:
@@ -241,12 +242,12 @@ def select_modes(poles: PoleSet, *, frequencies=None, freq_tol: float = 0.01,
     labels = cluster_poles(poles, freq_tol=freq_tol, min_mac=min_mac)
     f_all, z_all = poles.frequency_hz, poles.damping_ratio
     clusters = []
-    for lab in np.unique(labels[labels >= 0]):
+    for lab in unique(labels[labels >= 0]):
         idx = np.flatnonzero(labels == lab)
         # one pole per order: the nearest to the median frequency
         clusters.append(_one_per_order(idx, poles, _median(f_all[idx]), f_all))
     clusters = _merge(clusters, poles, freq_tol, min_mac)
-    all_orders = np.unique(poles.orders)
+    all_orders = unique(poles.orders)
     if frequencies is None:
         chosen = []
         for c in clusters:
@@ -349,7 +350,7 @@ def _frequency_stable(poles, chosen, all_orders, freq_tol, min_mac, min_poles):
     mac_tol = float(poles.meta.get("stabilization", {}).get("mac_tol", 0.98))
     mac_prev = poles.indicators.get("mac_prev")
     out = []
-    for lab in np.unique(labels[labels >= 0]):
+    for lab in unique(labels[labels >= 0]):
         idx = np.flatnonzero(labels == lab)
         if used[idx].any():
             continue
@@ -362,7 +363,7 @@ def _frequency_stable(poles, chosen, all_orders, freq_tol, min_mac, min_poles):
         if any(abs(med - m) / max(med, m) <= freq_tol for m in meds):
             continue
         # a spurious double of a chosen mode nearby (the same shape a few % away)
-        if any(abs(med - m) / max(med, m) <= _DOUBLE_DF and np.median(
+        if any(abs(med - m) / max(med, m) <= _DOUBLE_DF and median(
                 _cross_mac(poles.shapes[:, c], poles.shapes[:, cc])) >= min_mac
                for (cc, _), m in zip(chosen, meds)):
             continue
@@ -372,7 +373,7 @@ def _frequency_stable(poles, chosen, all_orders, freq_tol, min_mac, min_poles):
         span = int(np.sum((all_orders >= lo) & (all_orders <= hi)))
         if c.size < 0.6 * span:
             continue
-        if mac_prev is not None and not np.nanmedian(mac_prev[c]) >= mac_tol:
+        if mac_prev is not None and not nanmedian(mac_prev[c]) >= mac_tol:
             continue
         why = (f"found by {c.size} model orders ({lo}..{hi}) stable in frequency and shape, "
                "its damping not stable from order to order")
@@ -446,7 +447,7 @@ def _manual(freqs, clusters, poles, search_tol, min_poles, freq_tol=0.01, min_ma
     for target in freqs:
         if not np.isfinite(target) or target <= 0:
             raise ValueError(f"frequencies must be finite and > 0 Hz, got {target!r}")
-    meds = np.array([np.median(f[c]) for c in clusters]) if clusters else np.zeros(0)
+    meds = np.array([median(f[c]) for c in clusters]) if clusters else np.zeros(0)
     # candidate (request, cluster) pairs, nearest first (well-populated ones break ties)
     pairs = []
     for t, target in enumerate(freqs):
@@ -510,12 +511,12 @@ def _manual(freqs, clusters, poles, search_tol, min_poles, freq_tol=0.01, min_ma
         near = cand[dist <= dist.min() * 1.5 + 1e-12]
         # one pole per order
         keep = []
-        for o in np.unique(poles.orders[near]):
+        for o in unique(poles.orders[near]):
             io = near[poles.orders[near] == o]
             keep.append(io[np.argmin(np.abs(f[io] - target))])
         near = np.array(keep)
         used[near] = True
-        taken_modes.append((poles.shapes[:, near[0]], float(np.median(f[near]))))
+        taken_modes.append((poles.shapes[:, near[0]], float(median(f[near]))))
         chosen.append((near, "no stable cluster: nearest admissible pole(s)"))
     if not chosen:
         raise ValueError(f"no admissible pole within {100 * search_tol:g} % of any of "
@@ -528,7 +529,7 @@ def _robust_std(x: np.ndarray) -> float:
     """1.4826 x the median absolute deviation (a standard deviation robust to outliers)."""
     if x.size < 2:
         return float("nan")
-    return float(1.4826 * np.median(np.abs(x - np.median(x))))
+    return float(1.4826 * median(np.abs(x - median(x))))
 
 
 def _summarise(idx, poles, why=""):
@@ -542,9 +543,9 @@ def _summarise(idx, poles, why=""):
     """
     f = poles.frequency_hz[idx]
     z = poles.damping_ratio[idx]
-    med = np.median(f)
+    med = median(f)
     ords = poles.orders[idx]
-    upper = idx[ords >= np.median(ords)]
+    upper = idx[ords >= median(ords)]
     if upper.size > 2:
         mac = _mac_pairs(poles.shapes[:, upper])
         rep = upper[int(np.argmax(mac.mean(axis=1)))]
@@ -558,5 +559,5 @@ def _summarise(idx, poles, why=""):
     if mp < 0.5:
         quality, why = "suspect", "; ".join(v for v in (why, f"complex shape (MPC {mp:.2f})")
                                             if v)
-    return (float(med), float(np.median(z)), _robust_std(f), _robust_std(z), int(idx.size), mp,
-            shape, md, [int(ords.min()), int(np.median(ords)), int(ords.max())], quality, why)
+    return (float(med), float(median(z)), _robust_std(f), _robust_std(z), int(idx.size), mp,
+            shape, md, [int(ords.min()), int(median(ords)), int(ords.max())], quality, why)

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._stats import median, unique
 from ..core import Record
 from ._common import default_block_rows
 
@@ -48,8 +49,8 @@ def find_spikes(x: np.ndarray, *, z: float = SPIKE_Z, max_run: int = SPIKE_MAX_R
 
     x = np.asarray(x, dtype=float)
     sub = x[::max(1, x.size // ROBUST_SCALE_SAMPLES)]      # the scale of a long channel
-    med = np.median(sub)
-    mad = 1.4826 * np.median(np.abs(sub - med))
+    med = median(sub)
+    mad = 1.4826 * median(np.abs(sub - med))
     if not np.isfinite(mad) or mad <= 0:
         return np.zeros(0, dtype=np.int64)
     cand = np.abs(x - med) > z * mad
@@ -115,7 +116,7 @@ def clean_record(record: Record, *, min_channels: int = 1) -> tuple[Record, dict
             excluded[flag.channel] = f"{flag.kind}: {flag.detail}"
     std = data.std(axis=1)
     finite = np.isfinite(std)
-    ref = np.median(std[finite & (std > 0)]) if np.any(finite & (std > 0)) else 0.0
+    ref = median(std[finite & (std > 0)]) if np.any(finite & (std > 0)) else 0.0
     for r, (name, sd) in enumerate(zip(record.channels, std)):
         if name in excluded or not np.isfinite(sd):
             continue
@@ -142,8 +143,8 @@ def clean_record(record: Record, *, min_channels: int = 1) -> tuple[Record, dict
             if flag.kind == "spike" and getattr(flag, "samples", ()):
                 flagged.setdefault(flag.channel, set()).update(int(v) for v in flag.samples)
         for r, name in enumerate(rec.channels):
-            idx = np.union1d(find_spikes(data[r]),
-                             np.array(sorted(flagged.get(name, ())), dtype=np.int64))
+            idx = unique(np.concatenate((find_spikes(data[r]),
+                                         np.array(sorted(flagged.get(name, ())), dtype=np.int64))))
             idx = idx[(idx >= 0) & (idx < n)].astype(np.int64)
             if idx.size == 0:
                 continue
@@ -200,7 +201,7 @@ def record_band(record: Record) -> dict:
     p = p / np.where(tot > 0, tot, 1.0)
     a = p.mean(axis=0)
     upper = f > 0.75 * f[-1]
-    floor = np.median(a[upper]) if upper.any() else 0.0
+    floor = median(a[upper]) if upper.any() else 0.0
     ex = np.maximum(a - 10 * floor, 0.0)
     if ex.sum() > 0:
         c = np.cumsum(ex) / ex.sum()

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._stats import unique
 from .._validation import check_fraction, check_positive, check_range
 from ..core import PoleSet
 
@@ -98,7 +99,7 @@ def stabilization(poles: PoleSet, *, freq_tol: float = 0.01, damping_tol: float 
     d_freq = np.full(n, np.nan)
     d_damp = np.full(n, np.nan)
     mac_prev = np.full(n, np.nan)
-    orders = np.unique(poles.orders)
+    orders = unique(poles.orders)
     shapes = poles.shapes
     norms = np.sum(np.abs(shapes) ** 2, axis=0)
     for prev, cur in zip(orders[:-1], orders[1:]):

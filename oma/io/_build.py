@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._stats import median
 from ..core.layout import SensorLayout
 from ..core.record import Record
 from ..core.units import canonical_unit, normalise_unit, to_si
@@ -178,7 +179,7 @@ def _check_time(raw: Raw, t: np.ndarray, n: int):
         raise ReadError(f"time stamps must increase: the time {kind} at {_where(raw, i)} "
                         f"(t = {float(t[i])!r} s after t = {float(t[i - 1])!r} s); sort the rows by time and "
                         "remove duplicates", raw.path)
-    step = float(np.median(d))
+    step = float(median(d))
     tol = TIME_TOLERANCE * step
     if raw.time_resolution is not None:
         tol = max(tol, 1.01 * float(raw.time_resolution))
