@@ -73,3 +73,46 @@ def test_irregular_csv_still_read_by_the_fallbacks(tmp_path):
     assert r.fs == pytest.approx(10.0)
     assert np.allclose(r.data[0], np.arange(200) + 0.5)
     assert np.allclose(r.data[1], -np.arange(200) - 0.25)
+
+
+def test_import_oma_and_the_command_parser_load_no_numpy():
+    """The nouns load at first use; the ``oma`` command parses its arguments (and starts
+    inflating a gzip record) before numpy loads."""
+    code = textwrap.dedent("""
+        import sys
+        import oma, oma.cli
+        oma.cli.build_parser().parse_args(["identify", "r.csv.gz"])
+        print("numpy" in sys.modules)
+        from oma import Record
+        print("numpy" in sys.modules, Record.__module__, "Record" in dir(oma))
+    """)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["False", "True", "oma.core.record", "True"]
+
+
+def test_identify_on_the_sample_loads_no_masked_arrays():
+    """numpy's median and unique import numpy.ma (18 ms); the read and identify path uses
+    oma._stats instead."""
+    from pathlib import Path
+
+    sample = Path(__file__).resolve().parents[1] / "sample_records" / "ambient.csv.gz"
+    code = textwrap.dedent(f"""
+        import sys
+        sys.argv = ["oma", "identify", {str(sample)!r}, "--quiet"]
+        from oma.cli import main
+        code = main()
+        sys.stderr.write(f"exit {{code}} ma {{'numpy.ma' in sys.modules}}")
+    """)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert out.stderr.strip().endswith("exit 0 ma False")
+
+
+def test_the_command_lists_the_identification_methods():
+    import oma.cli.identify as cli_identify
+    import oma.identify as identify
+
+    assert sorted(cli_identify.METHODS) == sorted(identify.METHODS)
