@@ -431,7 +431,9 @@ def _machine_probe() -> float:
 
 
 def startup(repeats=3, python=None):
-    """Fresh processes: ``import oma`` and ``oma identify`` on the sample ambient record.
+    """Fresh processes: the interpreter alone, ``import oma`` (the nouns load at first
+    use), ``from oma import Record`` (numpy included) and ``oma identify`` on the sample
+    ambient record.
 
     Each command runs ``1 + repeats`` times in a new Python process (``python``, default
     this interpreter; e.g. a virtual environment where ``pip install .`` put oma, as a
@@ -452,7 +454,9 @@ def startup(repeats=3, python=None):
     with tempfile.TemporaryDirectory() as d:
         out = str(Path(d) / "modes.json")
         where = subprocess_check([python, "-c", "import oma; print(oma.__file__)"], env, d)
-        cases = [("import oma", [python, "-c", "import oma"]),
+        cases = [("python -c pass", [python, "-c", "pass"]),
+                 ("import oma", [python, "-c", "import oma"]),
+                 ("from oma import Record", [python, "-c", "from oma import Record"]),
                  ("oma identify sample_records/ambient.csv.gz",
                   [python, "-m", "oma.cli", "identify", str(SAMPLE), "-q", "-o", out])]
         load0 = os.getloadavg()[0]
