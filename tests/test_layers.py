@@ -9,7 +9,8 @@ ROOT = Path(__file__).resolve().parents[1] / "oma"
 
 # layer of each subpackage; a module may import only from layers <= its own
 # (same-layer siblings are disallowed except inside the same subpackage)
-LAYERS = {"_validation": 0, "_optional": 0, "_numba": 0, "_stats": 0, "_gunzip": 0, "core": 1, "io": 2, "signal": 2,
+LAYERS = {"_validation": 0, "_optional": 0, "_numba": 0, "_stats": 0, "_gunzip": 0,
+          "_threads": 0, "core": 1, "io": 2, "signal": 2,
           "modal": 2, "identify": 3, "sim": 3, "damping": 3.5, "scenario": 3.8, "compare": 4,
           "plot": 5, "html_report": 5.5, "campaign": 6, "monitor": 6,
           "_output": 0, "cli": 7}

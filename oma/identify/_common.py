@@ -11,6 +11,7 @@ from typing import Callable
 import numpy as np
 
 from .._stats import unique
+from .._threads import halves, map_threads, thread_count
 from ..core import PoleSet, Record
 from ..modal.criteria import mpc as _mpc
 
@@ -227,29 +228,12 @@ _THREADED_FROM = 16
 
 
 def _eig_workers(n_orders: int) -> int:
-    """Threads for the per-order eigen-decompositions: 2 when the call comes from the
-    main thread of a process with 2 or more cores and there are enough orders, else 1.
-
-    LAPACK releases the GIL, so two threads halve the wall time of the 60 orders of a
-    default identification (measured: 0.23 -> 0.13 s for orders 2..120).  Calls from
-    other threads (a Dask worker's tasks, a caller's own pool) stay serial: they are
-    already parallel.  ``OMA_IDENTIFY_THREADS=1`` keeps every call serial.
+    """Threads for the per-order eigen-decompositions (:func:`oma._threads.thread_count`
+    from ``_THREADED_FROM`` orders): LAPACK releases the GIL, so two threads halve the
+    wall time of the 60 orders of a default identification (measured: 0.23 -> 0.13 s
+    for orders 2..120).  ``OMA_IDENTIFY_THREADS=1`` keeps every call serial.
     """
-    import os
-    import threading
-
-    if n_orders < _THREADED_FROM or threading.current_thread() is not threading.main_thread():
-        return 1
-    want = os.environ.get("OMA_IDENTIFY_THREADS", "2")
-    try:
-        want = max(1, int(want))
-    except ValueError:
-        want = 2
-    try:
-        cores = len(os.sched_getaffinity(0))
-    except AttributeError:          # not on Linux
-        cores = os.cpu_count() or 1
-    return max(1, min(want, cores, 2))
+    return thread_count(n_orders, _THREADED_FROM)
 
 
 def _realised(realise, orders):
@@ -324,14 +308,21 @@ def welch_psd(data: np.ndarray, fs: float, nperseg: int, *, detrend=False,
     n_seg = starts.size
     w = 0.5 - 0.5 * np.cos(2 * np.pi * np.arange(nperseg) / nperseg)   # periodic Hann
     windows = np.lib.stride_tricks.sliding_window_view(data, nperseg, axis=1)
-    acc = np.zeros((data.shape[0], nperseg // 2 + 1))
-    per = max(1, (1 << 18) // max(data.shape[0] * nperseg, 1))      # segments per batch
-    for a in range(0, n_seg, per):
-        seg = windows[:, starts[a:a + per]]                              # (ch, s, nperseg)
-        if detrend == "constant":
-            seg = seg - seg.mean(axis=2, keepdims=True)
-        spec = np.fft.rfft(seg * w, axis=2)
-        acc += np.sum(spec.real ** 2 + spec.imag ** 2, axis=1)
+
+    def rows_sum(rows):
+        """The sum over segments of the squared spectra of these channels."""
+        acc = np.zeros((rows.stop - rows.start, nperseg // 2 + 1))
+        per = max(1, (1 << 18) // max(acc.shape[0] * nperseg, 1))      # segments per batch
+        for a in range(0, n_seg, per):
+            seg = windows[rows, starts[a:a + per]]                      # (ch, s, nperseg)
+            if detrend == "constant":
+                seg = seg - seg.mean(axis=2, keepdims=True)
+            spec = np.fft.rfft(seg * w, axis=2)
+            acc += np.sum(spec.real ** 2 + spec.imag ** 2, axis=1)
+        return acc
+
+    # two halves of the channels on two threads (oma._threads), when there are several
+    acc = np.concatenate(map_threads(rows_sum, halves(data.shape[0])), axis=0)
     p = acc / (n_seg * fs * np.sum(w * w))
     p[:, 1:nperseg // 2 + (nperseg % 2)] *= 2      # one-sided: all lines but DC and Nyquist
     return np.fft.rfftfreq(nperseg, 1.0 / fs), p

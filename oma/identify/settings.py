@@ -18,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._stats import median, unique
+from .._threads import map_threads
 from ..core import Record
 from ._common import default_block_rows
 
@@ -117,15 +118,18 @@ def clean_record(record: Record, *, min_channels: int = 1) -> tuple[Record, dict
     std = data.std(axis=1)
     finite = np.isfinite(std)
     ref = median(std[finite & (std > 0)]) if np.any(finite & (std > 0)) else 0.0
+    check = []
     for r, (name, sd) in enumerate(zip(record.channels, std)):
         if name in excluded or not np.isfinite(sd):
             continue
         if ref > 0 and sd < 1e-6 * ref:
             excluded[name] = f"dead: standard deviation {sd:.3g}, 1e-6 of the median channel's"
             continue
-        why = clipped_level(data[r])
+        check.append(r)
+    # the channels' tests are independent: two threads (oma._threads)
+    for r, why in zip(check, map_threads(lambda r: clipped_level(data[r]), check)):
         if why:
-            excluded[name] = why
+            excluded[record.channels[r]] = why
     keep = [c for c in record.channels if c not in excluded]
     if len(keep) < min_channels:
         raise ValueError(f"only {len(keep)} sound channel(s) remain for a method that needs "
@@ -142,8 +146,9 @@ def clean_record(record: Record, *, min_channels: int = 1) -> tuple[Record, dict
         for flag in record.quality():
             if flag.kind == "spike" and getattr(flag, "samples", ()):
                 flagged.setdefault(flag.channel, set()).update(int(v) for v in flag.samples)
+        found = map_threads(lambda r: find_spikes(data[r]), range(rec.n_channels))
         for r, name in enumerate(rec.channels):
-            idx = unique(np.concatenate((find_spikes(data[r]),
+            idx = unique(np.concatenate((found[r],
                                          np.array(sorted(flagged.get(name, ())), dtype=np.int64))))
             idx = idx[(idx >= 0) & (idx < n)].astype(np.int64)
             if idx.size == 0:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._threads import map_threads
 from .._validation import check_positive_int
 from ..core.record import Record
 from ._fftlen import fast_len
@@ -89,12 +90,15 @@ def decimate_fft(record: Record, q: int) -> Record:
     # signal is the inverse transform of the first m // 2 + 1 lines at length m, over q
     gain = fft_lowpass_gain(np.fft.rfftfreq(nfft, d=1.0)[:m // 2 + 1], 0.5 / q) / q
     y = np.empty((x.shape[0], (n + q - 1) // q))
-    for c in range(x.shape[0]):          # a channel at a time: its arrays stay in cache
+
+    def one(c):                          # a channel at a time: its arrays stay in cache
         xc = x[c]
         ext = np.concatenate([2 * xc[:1] - xc[pad:0:-1], xc, 2 * xc[-1:] - xc[-2:-pad - 2:-1]])
         spec = np.fft.rfft(ext, n=nfft)[:m // 2 + 1]
         spec *= gain
         y[c] = np.fft.irfft(spec, n=m)[pad // q:pad // q + y.shape[1]]
+
+    map_threads(one, range(x.shape[0]))  # the channels on two threads (oma._threads)
     return record.with_data(np.ascontiguousarray(y), fs=record.fs / q,
                             step={"step": "decimate", "q": q, "fs_before": record.fs,
                                   "filter": "spectral"})
