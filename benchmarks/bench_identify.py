@@ -416,13 +416,14 @@ def subprocess_check(cmd, env, cwd) -> str:
     return out.stdout.strip()
 
 
-def _machine_probe() -> float:
+def _machine_probe(repeats: int = 3) -> float:
     """Seconds for the 60 eigen-decompositions of a default identification (orders 2..120
-    of a fixed 120 x 120 matrix, one BLAS thread), best of 3: how fast the machine runs
-    right now (a shared virtual machine can change pace by 20 % from one hour to the next)."""
+    of a fixed 120 x 120 matrix, one BLAS thread), best of ``repeats``: how fast the
+    machine runs right now (a shared virtual machine can change pace by 20 % from one
+    hour to the next)."""
     a = np.random.default_rng(0).standard_normal((120, 120))
     best = np.inf
-    for _ in range(3):
+    for _ in range(repeats):
         t = time.perf_counter()
         for n in range(2, 121, 2):
             np.linalg.eig(a[:n, :n])
@@ -616,6 +617,7 @@ def grid(python, folder, out_md, *, timeout=300.0, warm_limit=60.0, tools=GRID_T
                 i = max(GRID_BLOCK_ROWS, int(np.ceil((max_order + 2) / n_ch)))
                 for tool in tools:
                     load = os.getloadavg()[0]
+                    pace = _machine_probe(1)
                     prior = min((v for (t, o), v in timed_out.items()
                                  if t == tool and o <= max_order and v[0] <= mins
                                  and v[1] <= n_ch), default=None)
@@ -647,6 +649,7 @@ def grid(python, folder, out_md, *, timeout=300.0, warm_limit=60.0, tools=GRID_T
                                 note.append(f"timeout >{timeout:.0f} s" if ev.get("timeout")
                                             else f"warm not run (first > {warm_limit:.0f} s)")
                             note.append(f"import {first['import_s']:.2f} s")
+                            note.append(f"pace {pace:.2f} s")
                             peak = max(first["peak_mb"], (warm or first)["peak_mb"])
                             row = (str(n_ch), str(mins), str(max_order), tool,
                                    f"{first['wall']:.2f}",
@@ -655,7 +658,8 @@ def grid(python, folder, out_md, *, timeout=300.0, warm_limit=60.0, tools=GRID_T
                                    str(missed), spurious, f"{load:.1f}", "; ".join(note))
                     raw.write(json.dumps({"channels": n_ch, "minutes": mins,
                                           "max_order": max_order, "tool": tool,
-                                          "block_rows": i, "load": load, "events": ev}) + "\n")
+                                          "block_rows": i, "load": load, "pace_s": pace,
+                                          "events": ev}) + "\n")
                     raw.flush()
                     rows.append(row)
                     line = "| " + " | ".join(row) + " |"
@@ -718,6 +722,8 @@ def grid_table(jsonl_paths, out_md=None, *, timeout=300.0, warm_limit=60.0, note
                     note.append(f"warm: timeout >{timeout:.0f} s" if ev.get("timeout")
                                 else "warm not run (first call > 30 s)")
                 note.append(f"import {first['import_s']:.2f} s")
+                if r.get("pace_s") is not None:
+                    note.append(f"pace {r['pace_s']:.2f} s")
                 peak = max(first["peak_mb"], res["peak_mb"])
                 cells = [_fmt(first["wall"]), _fmt(first.get("cpu")),
                          _fmt(warm and warm["wall"]), _fmt(warm and warm.get("cpu")),
@@ -777,7 +783,9 @@ def _grid_header(timeout, warm_limit, f_true_all):
             f"of the warm call's modes (else the first's): a true mode is found when a mode "
             f"lies within 2 % of it; spurious = selected modes matching no true mode. "
             f"load = 1-minute load average when the run started (2 cores shared with other "
-            f"jobs).\n\n")
+            f"jobs); pace (in the note, where measured) = the machine's pace just before the "
+            f"run: seconds for the 60 eigen-decompositions of orders 2..120, one thread "
+            f"(0.24-0.27 s at its usual pace).\n\n")
 
 
 def main(argv=None):

@@ -102,6 +102,8 @@ def take(path) -> tuple[bool, bytes | None]:
         return False, None
     with _lock:
         ahead = _pending.pop(key, None)
+        for stale in [k for k in _pending if k[0] == key[0]]:   # the file changed since
+            del _pending[stale]
     if ahead is None:
         return False, None
     ahead.thread.join()

@@ -7,7 +7,7 @@ Calls from a thread other than the main one (a Dask worker's task, a caller's ow
 pool) stay serial: they are parallel already.  ``OMA_IDENTIFY_THREADS=1`` keeps
 every call serial.
 
-Standard library only.
+Standard library only (numpy where an array is joined).
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from __future__ import annotations
 import os
 import threading
 
-__all__ = ["thread_count", "map_threads", "halves"]
+__all__ = ["thread_count", "map_threads", "halves", "rows_apply"]
 
 
 def thread_count(n_tasks: int, threaded_from: int = 2) -> int:
@@ -54,3 +54,15 @@ def halves(n: int) -> list[slice]:
     if n < 2:
         return [slice(0, n)]
     return [slice(0, (n + 1) // 2), slice((n + 1) // 2, n)]
+
+
+def rows_apply(func, a):
+    """``func(a)`` for a function of the rows of the 2-D array ``a`` that returns one
+    value per row (e.g. ``lambda x: x.std(axis=1)``), on two halves of the rows on
+    :func:`thread_count` threads."""
+    parts = halves(a.shape[0])
+    if len(parts) == 1 or thread_count(a.shape[0]) == 1:
+        return func(a)
+    import numpy as np
+
+    return np.concatenate(map_threads(lambda sl: func(a[sl]), parts))

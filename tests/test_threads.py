@@ -57,3 +57,29 @@ def test_channel_work_is_the_same_on_one_thread_and_two(monkeypatch):
     assert a[3] == b[3] and a[3]
     for x, y in zip(a[:3], b[:3]):
         np.testing.assert_allclose(x, y, rtol=1e-12, atol=1e-15)
+
+
+def test_rows_apply_and_the_copies_the_identification_saves():
+    from oma._threads import rows_apply
+    from oma.core import Record
+    from oma.identify._common import welch_psd
+    from oma.signal.correlation import lagged_sums, segment_sums, sums_from_segments
+
+    rng = np.random.default_rng(5)
+    x = rng.standard_normal((7, 6000)) + 3.0
+    assert np.array_equal(rows_apply(lambda a: a.std(axis=1), x), x.std(axis=1))
+    # Welch about the rows' means without a demeaned copy: the same spectra
+    m = x.mean(axis=1)
+    f0, p0 = welch_psd(x - m[:, None], 100.0, 512, max_segments=9)
+    f1, p1 = welch_psd(x, 100.0, 512, max_segments=9, center=m)
+    assert np.array_equal(f0, f1) and np.array_equal(p0, p1)
+    # the record's lagged sums from its segments' (threaded), boundaries about the mean
+    rows = np.array([0, 3])
+    sums, counts, edges = segment_sums(x, rows, 20, 6)
+    np.testing.assert_allclose(sums_from_segments(x, rows, 20, edges, sums),
+                               lagged_sums(x, rows, 20), rtol=1e-10, atol=1e-8)
+    # a Record taking its samples over: no copy, still read-only
+    y = np.ascontiguousarray(x[:, ::2])
+    rec = Record(x, fs=100.0).with_data(y, fs=50.0, copy=False)
+    assert np.shares_memory(rec.data, y) and not rec.data.flags.writeable
+    assert not np.shares_memory(Record(x, fs=100.0).with_data(y, fs=50.0).data, y)

@@ -214,17 +214,17 @@ class Record:
         return self._quality
 
     # --------------------------------------------------------------- building
-    def _replace(self, **changes) -> "Record":
+    def _replace(self, copy: bool = True, **changes) -> "Record":
         kw = dict(data=self._data, fs=self._fs, channels=self._channels, units=self._units,
                   positions=self._positions, directions=self._directions, t0=self._t0,
-                  meta=self._meta, provenance=self._provenance)
+                  meta=self._meta, provenance=self._provenance, copy=copy)
         kw.update(changes)
         data = kw.pop("data")
         fs = kw.pop("fs")
         return Record(data, fs, **kw)
 
     def with_data(self, data, *, fs: float | None = None, step: Mapping | None = None,
-                  units=None) -> "Record":
+                  units=None, copy: bool = True) -> "Record":
         """New Record with new values and the same channels and metadata.
 
         Parameters
@@ -237,6 +237,9 @@ class Record:
             A description of the processing step, appended to :attr:`provenance`.
         units : sequence of str, optional
             New units (default unchanged).
+        copy : bool
+            False takes a C-contiguous float64 ``data`` over as it is (the caller
+            gives it up; as :class:`Record`'s ``copy``), no copy of the samples.
         """
         data = np.asarray(data, dtype=np.float64)
         if data.ndim == 1 and self.n_channels == 1:
@@ -247,7 +250,7 @@ class Record:
         changes = dict(data=data, fs=self._fs if fs is None else fs, provenance=prov)
         if units is not None:
             changes["units"] = units
-        return self._replace(**changes)
+        return self._replace(copy=copy, **changes)
 
     def with_meta(self, **meta) -> "Record":
         """New Record whose meta dict is updated with ``meta``."""

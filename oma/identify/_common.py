@@ -264,7 +264,7 @@ def make_poleset(lam, shapes, orders_out, ind, channels, method, meta) -> PoleSe
 
 
 def welch_psd(data: np.ndarray, fs: float, nperseg: int, *, detrend=False,
-              max_segments: int | None = None):
+              max_segments: int | None = None, center=None):
     """One-sided Welch PSD of each row, Hann window, half-overlapping segments (numpy only).
 
     The numbers of :func:`scipy.signal.welch` with ``nperseg``, ``axis=1`` and
@@ -285,6 +285,10 @@ def welch_psd(data: np.ndarray, fs: float, nperseg: int, *, detrend=False,
         Average at most this many of the half-overlapping segments, evenly spread
         over the record (all of them by default): the cost of a long record stays
         that of a short one where the spectrum's shape is all that is needed.
+    center : ndarray, shape (n_channels,), optional
+        Subtracted from each row first (e.g. the rows' means): the spectra of
+        ``data - center[:, None]`` without that copy of the record, only the
+        segments used are shifted.
 
     Returns
     -------
@@ -295,6 +299,8 @@ def welch_psd(data: np.ndarray, fs: float, nperseg: int, *, detrend=False,
     """
     data = np.atleast_2d(np.asarray(data, dtype=float))
     n = data.shape[1]
+    if center is not None:
+        center = np.asarray(center, dtype=float).reshape(data.shape[0])
     nperseg = int(nperseg)
     if not 1 <= nperseg <= n:
         raise ValueError(f"nperseg={nperseg} must be between 1 and the record's {n} samples")
@@ -315,6 +321,8 @@ def welch_psd(data: np.ndarray, fs: float, nperseg: int, *, detrend=False,
         per = max(1, (1 << 18) // max(acc.shape[0] * nperseg, 1))      # segments per batch
         for a in range(0, n_seg, per):
             seg = windows[rows, starts[a:a + per]]                      # (ch, s, nperseg)
+            if center is not None:
+                seg = seg - center[rows, None, None]
             if detrend == "constant":
                 seg = seg - seg.mean(axis=2, keepdims=True)
             spec = np.fft.rfft(seg * w, axis=2)

@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._stats import median, unique
-from .._threads import map_threads
+from .._threads import map_threads, rows_apply
 from ..core import Record
 from ._common import default_block_rows
 
@@ -54,8 +54,9 @@ def find_spikes(x: np.ndarray, *, z: float = SPIKE_Z, max_run: int = SPIKE_MAX_R
     mad = 1.4826 * median(np.abs(sub - med))
     if not np.isfinite(mad) or mad <= 0:
         return np.zeros(0, dtype=np.int64)
-    cand = np.abs(x - med) > z * mad
-    if not cand.any() or cand.sum() > max(3, 1e-3 * x.size):
+    cand = (x > med + z * mad) | (x < med - z * mad)     # |x - med| > z mad, no copy of x
+    n_cand = int(np.count_nonzero(cand))
+    if n_cand == 0 or n_cand > max(3, 1e-3 * x.size):
         return np.zeros(0, dtype=np.int64)
     padded = np.concatenate(([0], cand.astype(np.int8), [0]))
     d = np.diff(padded)
@@ -73,7 +74,7 @@ def clipped_level(x: np.ndarray, *, run: int = 5, fraction: float = 1e-3) -> str
         return ""
     for side, level in (("max", x.max()), ("min", x.min())):
         at = x == level
-        k = int(at.sum())
+        k = int(np.count_nonzero(at))
         if k < run:
             continue
         padded = np.concatenate(([0], at.astype(np.int8), [0]))
@@ -82,6 +83,10 @@ def clipped_level(x: np.ndarray, *, run: int = 5, fraction: float = 1e-3) -> str
         if longest >= run or k >= fraction * x.size:
             return f"clipped: {k} samples at the {side} {level:g}, longest flat run {longest}"
     return ""
+
+
+def _std(x: np.ndarray) -> np.ndarray:
+    return x.std(axis=1)
 
 
 def clean_record(record: Record, *, min_channels: int = 1) -> tuple[Record, dict]:
@@ -115,7 +120,7 @@ def clean_record(record: Record, *, min_channels: int = 1) -> tuple[Record, dict
     for flag in record.quality():
         if flag.kind in ("dead", "clipped", "flat") and flag.channel not in excluded:
             excluded[flag.channel] = f"{flag.kind}: {flag.detail}"
-    std = data.std(axis=1)
+    std = rows_apply(_std, data)
     finite = np.isfinite(std)
     ref = median(std[finite & (std > 0)]) if np.any(finite & (std > 0)) else 0.0
     check = []
@@ -137,16 +142,25 @@ def clean_record(record: Record, *, min_channels: int = 1) -> tuple[Record, dict
                          + "; ".join(f"{k} ({v})" for k, v in excluded.items())
                          + ". Repair or replace those channels")
     rec = record.select(keep) if excluded else record
-    data = np.array(rec.data, dtype=float)
+    data = np.asarray(rec.data, dtype=float)
+    own = False            # the samples are copied when a spike or a drift changes them
+
+    def writable():
+        nonlocal data, own
+        if not own:
+            data, own = np.array(data), True
+        return data
+
     spikes: dict[str, list[int]] = {}
     detrended: list[str] = []
-    if np.all(np.isfinite(data)):
+    if np.isfinite(np.sum(data)) or np.all(np.isfinite(data)):   # the sum: one fast pass
         n = data.shape[1]
         flagged = {}
         for flag in record.quality():
             if flag.kind == "spike" and getattr(flag, "samples", ()):
                 flagged.setdefault(flag.channel, set()).update(int(v) for v in flag.samples)
         found = map_threads(lambda r: find_spikes(data[r]), range(rec.n_channels))
+        kept_std = std[[record.channels.index(c) for c in rec.channels]]
         for r, name in enumerate(rec.channels):
             idx = unique(np.concatenate((found[r],
                                          np.array(sorted(flagged.get(name, ())), dtype=np.int64))))
@@ -156,19 +170,22 @@ def clean_record(record: Record, *, min_channels: int = 1) -> tuple[Record, dict
             spikes[name] = idx.tolist()
             good = np.ones(n, dtype=bool)
             good[idx] = False
-            data[r, idx] = np.interp(idx, np.flatnonzero(good), data[r, good])
+            writable()[r, idx] = np.interp(idx, np.flatnonzero(good), data[r, good])
         t = np.arange(n, dtype=float)
         tc = t - t.mean()
-        slope = (data - data.mean(axis=1, keepdims=True)) @ tc / np.dot(tc, tc)
+        # sum((x - mean) tc) without a demeaned copy of the record
+        slope = (data @ tc - data.mean(axis=1) * tc.sum()) / np.dot(tc, tc)
         # a drift over the record of more than 5 % of the channel's rms is removed; smaller
         # ones are left (the identifiers remove the mean), so a clean record is unchanged
-        drift = np.abs(slope) * n > 0.05 * data.std(axis=1)
+        now_std = rows_apply(_std, data) if spikes else kept_std
+        drift = np.abs(slope) * n > 0.05 * now_std
         if drift.any():
-            data[drift] -= slope[drift, None] * tc[None, :]
+            writable()[drift] -= slope[drift, None] * tc[None, :]
             detrended = [rec.channels[r] for r in np.flatnonzero(drift)]
+    # the samples are the cleaning's own copy, or the record's (immutable): not copied again
     rec = rec.with_data(data, step={"step": "identify: clean", "excluded": list(excluded),
                                     "spikes": {k: len(v) for k, v in spikes.items()},
-                                    "detrended": detrended})
+                                    "detrended": detrended}, copy=False)
     return rec, {"excluded_channels": excluded, "spikes": spikes, "detrended": detrended}
 
 
@@ -200,8 +217,9 @@ def record_band(record: Record) -> dict:
     n = data.shape[1]
     nper = int(min(8192, 2 ** np.floor(np.log2(max(n // 8, 64)))))
     nper = min(nper, n)
-    data = data - data.mean(axis=1, keepdims=True)
-    f, p = welch_psd(data, record.fs, nper, detrend=False, max_segments=BAND_SEGMENTS)
+    # about each channel's mean (only the segments used are shifted, not the record)
+    f, p = welch_psd(data, record.fs, nper, detrend=False, max_segments=BAND_SEGMENTS,
+                     center=data.mean(axis=1))
     tot = p.sum(axis=1, keepdims=True)
     p = p / np.where(tot > 0, tot, 1.0)
     a = p.mean(axis=0)
@@ -251,7 +269,7 @@ def select_ref_channels(record: Record, n: int = AUTO_REFS) -> list[str]:
     rows) instead of with its square.  Channels of one unit are compared; with
     mixed units each unit keeps at least one reference.
     """
-    std = np.asarray(record.data, dtype=float).std(axis=1)
+    std = rows_apply(_std, np.asarray(record.data, dtype=float))
     units = list(record.units)
     order = list(np.argsort(-std, kind="stable"))
     pick = []

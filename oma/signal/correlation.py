@@ -16,6 +16,7 @@ from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
+from .._threads import map_threads
 from .._validation import check_finite, check_option, check_positive, check_positive_int
 from ..core import Record
 
@@ -240,10 +241,10 @@ def segment_sums(data: np.ndarray, rows: np.ndarray, max_lag: int, k: int):
     """
     n = data.shape[1]
     edges = np.linspace(0, n, k + 1).astype(int)
-    sums, counts = [], []
-    for a, b in zip(edges[:-1], edges[1:]):
-        sums.append(lagged_sums(data[:, a:b], rows, max_lag))
-        counts.append((b - a) - np.arange(max_lag + 1))
+    spans = list(zip(edges[:-1], edges[1:]))
+    # the segments are independent: two threads (oma._threads)
+    sums = map_threads(lambda ab: lagged_sums(data[:, ab[0]:ab[1]], rows, max_lag), spans)
+    counts = [(b - a) - np.arange(max_lag + 1) for a, b in spans]
     return np.array(sums), np.array(counts, dtype=float), edges
 
 
@@ -276,10 +277,10 @@ def sums_from_segments(data: np.ndarray, rows: np.ndarray, max_lag: int, edges: 
         out += (sums[j] - head[:, :, None] * dr[None, None, :]
                 - d[None, :, None] * tail[:, None, :]
                 + c[:, None, None] * np.outer(d, dr)[None])
-    y = data - mean[:, None]
-    for e in edges[1:-1]:
+    for e in edges[1:-1]:       # only the samples next to a boundary, about the mean
         e = int(e)
-        late, early = y[:, e:e + max_lag], y[rows, e - max_lag:e]
+        late = data[:, e:e + max_lag] - mean[:, None]
+        early = data[rows, e - max_lag:e] - mr[:, None]
         for k in range(1, max_lag + 1):    # t in [e - k, e), t + k in [e, e + k)
             out[k] += late[:, :k] @ early[:, max_lag - k:].T
     return out

@@ -99,6 +99,6 @@ def decimate_fft(record: Record, q: int) -> Record:
         y[c] = np.fft.irfft(spec, n=m)[pad // q:pad // q + y.shape[1]]
 
     map_threads(one, range(x.shape[0]))  # the channels on two threads (oma._threads)
-    return record.with_data(np.ascontiguousarray(y), fs=record.fs / q,
+    return record.with_data(y, fs=record.fs / q, copy=False,
                             step={"step": "decimate", "q": q, "fs_before": record.fs,
                                   "filter": "spectral"})

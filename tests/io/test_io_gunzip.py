@@ -86,6 +86,7 @@ def test_inflated_ahead_is_taken_once_and_only_for_the_same_file(gz, tmp_path):
     gz.write_bytes(gzip.compress(other))
     os.utime(gz, ns=(1, 1))                           # changed since: not taken
     assert _gunzip.take(gz) == (False, None)
+    assert not _gunzip._pending                       # the stale inflation is dropped
     assert read(gz).channels == ("B1", "B2")
     _gunzip.inflate_ahead(tmp_path / "missing.csv.gz")   # nothing to inflate, no error
     assert _gunzip.take(tmp_path / "missing.csv.gz") == (False, None)
