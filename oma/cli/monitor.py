@@ -63,7 +63,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         "threads in this process (default: a local cluster of --workers "
                         "processes)")
     p.add_argument("--workers", type=int, metavar="N", default=None,
-                   help="local worker processes (None: one per core)")
+                   help="local worker processes (default: one per core)")
     p.add_argument("--method", default="ssi-cov", choices=list(METHODS),
                    help="identification method")
     p.add_argument("--orders", type=_orders, metavar="LOW:HIGH[:STEP]", default=None,
