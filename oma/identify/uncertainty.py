@@ -28,11 +28,11 @@ import numpy as np
 
 from ..core import ModalSet, Record
 from ..signal._kernels import block_hankel_from_lags
+from .._threads import map_threads
 from .._validation import check_finite
 from ..signal.correlation import resolve_ref_channels, segment_sums
 from ._blas import single_blas_thread
 from .ssi import _leading_svd, _truncates
-from ._common import _THREADED_FROM, _eig_workers
 
 __all__ = ["jackknife_modes", "jackknife_segments", "JACKKNIFE_SEGMENTS"]
 
@@ -163,14 +163,8 @@ def jackknife_modes(record: Record, modes: ModalSet, *, n_block_rows: int, ref_c
                 continue
         return out
 
-    # the replicates are independent: two threads from the main thread (see _eig_workers)
-    if _eig_workers(2 * _THREADED_FROM) > 1:
-        from concurrent.futures import ThreadPoolExecutor
-
-        with ThreadPoolExecutor(max_workers=2) as pool:
-            reps = list(pool.map(replicate, range(k)))
-    else:
-        reps = [replicate(j) for j in range(k)]
+    # the replicates are independent: two threads from the main thread (oma._threads)
+    reps = map_threads(replicate, range(k))
     for j, rep in enumerate(reps):
         for o, (c_o, mu, psi) in rep.items():
             keep = mu.imag > 1e-12
